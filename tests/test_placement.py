@@ -191,6 +191,74 @@ def test_uncontrollable_mode_named():
         place(np.diag([1.0, 2.0, 3.0]), [[1.0], [1.0], [0.0]], [-1, -2, -3])
 
 
+def _hidden_uncontrollable(seed, modes_block):
+    """A random 6-state / 2-input system with the uncontrollable block ``modes_block``
+    (2 x 2), hidden by a random similarity."""
+    rng = np.random.default_rng(seed)
+    At = np.zeros((6, 6))
+    At[:4, :4] = rng.standard_normal((4, 4))
+    At[:4, 4:] = rng.standard_normal((4, 2))
+    At[4:, 4:] = modes_block
+    Bt = np.zeros((6, 2))
+    Bt[:4] = rng.standard_normal((4, 2))
+    T = rng.standard_normal((6, 6))
+    return T @ At @ np.linalg.inv(T), T @ Bt
+
+
+def test_partial_placement_keeps_uncontrollable_modes():
+    A, B = _hidden_uncontrollable(0, np.array([[-1.0, 2.0], [-2.0, -1.0]]))   # modes -1 +- 2j
+    P = [-4 + 1j, -1 - 2j, -2, -3, -1 + 2j, -4 - 1j]     # the kept pair among the request
+    with pytest.raises(ValueError, match=r"uncontrollable mode\(s\) at -1\+2j, -1-2j"):
+        place(A, B, P)
+    pl = place(A, B, P, uncontrollable="keep")
+    w = np.linalg.eigvals(A - B @ pl.K)
+    assert np.allclose(np.sort_complex(w), np.sort_complex(P), rtol=0, atol=1e-9)
+    assert pl.pole_error <= 1e-12
+    assert "partial placement" in pl.note
+    # X holds the eigenvectors of A - B K in the user's order, unit columns
+    assert np.linalg.norm((A - B @ pl.K) @ pl.X - pl.X * pl.poles) <= 1e-11 * np.linalg.norm(A)
+    assert np.allclose(np.linalg.norm(pl.X, axis=0), 1.0)
+    assert pl.cond_X == pytest.approx(np.linalg.cond(pl.X), rel=1e-12)
+    # only the 4 controllable poles: the modes are appended to the request
+    pl4 = place(A, B, [-2, -3, -4 + 1j, -4 - 1j], uncontrollable="keep")
+    assert pl4.requested.size == 6 and pl4.pole_error <= 1e-12
+    assert np.allclose(np.sort_complex(pl4.requested[4:]), [-1 - 2j, -1 + 2j])
+
+
+def test_partial_placement_bad_requests():
+    A, B = _hidden_uncontrollable(1, np.array([[-1.0, 0.0], [0.0, 0.5]]))     # modes -1, 0.5
+    with pytest.raises(ValueError, match="uncontrollable mode .* is not among the requested poles"):
+        place(A, B, [-1, -2, -3, -4, -5, -6], uncontrollable="keep")
+    with pytest.raises(ValueError, match="need 6 poles .* or the 4 poles"):
+        place(A, B, [-1, -2, -3], uncontrollable="keep")
+    with pytest.raises(ValueError, match="uncontrollable must be one of"):
+        place(A, B, [-1, -2, -3, -4], uncontrollable="ignore")
+    with pytest.warns(RuntimeWarning, match="0.5 kept in the closed right half-plane"):
+        pl = place(A, B, [-2, -3, -4, -5], uncontrollable="keep")
+    assert pl.pole_error <= 1e-12
+
+
+def test_batch_uncontrollable_mode_on_a_requested_pole():
+    # the mode -2 is requested, so the vectorised placement meets the request; the PBH
+    # screen must still send the member to place, as a loop would raise
+    rng = np.random.default_rng(3)
+    At = np.zeros((4, 4))
+    At[:3, :3] = rng.standard_normal((3, 3))
+    At[:3, 3] = 1.0
+    At[3, 3] = -2.0
+    Bt = np.zeros((4, 2))
+    Bt[:3] = rng.standard_normal((3, 2))
+    T = rng.standard_normal((4, 4))
+    A = np.array([rng.standard_normal((4, 4)), T @ At @ np.linalg.inv(T)])
+    B = np.array([rng.standard_normal((4, 2)), T @ Bt])
+    P = np.array([[-1.0, -2.0, -3.0, -4.0]] * 2)
+    with pytest.raises(ValueError, match=r"system 1: uncontrollable mode\(s\) at -2"):
+        place_batch(A, B, P)
+    res = place_batch(A, B, P, uncontrollable="keep")
+    assert np.all(res.pole_error <= 1e-12)
+    assert np.allclose(res.K[1], place(A[1], B[1], P[1], uncontrollable="keep").K, rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("A, B, P, msg", [
     (np.zeros((2, 3)), np.zeros((2, 1)), [-1, -2], "square"),
     (np.eye(2), np.ones((3, 1)), [-1, -2], "rows"),

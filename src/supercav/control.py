@@ -128,7 +128,8 @@ def place(A, B, poles, *, input_names=None, **options) -> Placement:
     input_names : sequence of str, optional
         Names of the inputs, used in error messages.
     **options
-        Passed to :func:`supercav.placement.place` (``method``, ``maxiter``, ...).
+        Passed to :func:`supercav.placement.place` (``method``, ``maxiter``,
+        ``uncontrollable="keep"`` for partial placement, ...).
 
     Returns
     -------

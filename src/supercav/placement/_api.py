@@ -225,8 +225,8 @@ def _robust_group(A, B, lam, nr, r, method, maxiter, rtol, sweeps=5, starts=None
     if starts is None:
         starts = 1
     U0, U1, Zp = input_space(B, r)
-    Sr = bases(A, U1, lam[:, :nr].real, r)
-    Sp = bases(A, U1, lam[:, nr::2], r)
+    Sr, pr = bases(A, U1, lam[:, :nr].real, r, pbh=True)
+    Sp, pp = bases(A, U1, lam[:, nr::2], r, pbh=True)
     cr0, cp0 = kn.greedy_start(Sr, Sp)
     k0 = kn.kappa(kn.build_Xr(Sr, Sp, cr0, cp0))
     its = np.zeros(N, dtype=int)
@@ -266,7 +266,7 @@ def _robust_group(A, B, lam, nr, r, method, maxiter, rtol, sweeps=5, starts=None
                 cr[sel], cp[sel], kap[sel], conv[sel] = a[better], b[better], ks[better], c2[better]
                 its[rows] += it2
     K, X, w, err, kap = kn.finish(A, B, U0, Zp, Sr, Sp, cr, cp, lam, nr, do_polish=True)
-    return dict(K=K, X=X, w=w, err=err, kap=kap, k0=k0, its=its, conv=conv)
+    return dict(K=K, X=X, w=w, err=err, kap=kap, k0=k0, its=its, conv=conv, pbh=pr | pp)
 
 
 def _eig_figures(X):
@@ -316,8 +316,14 @@ def _warn_checks(pl, pole_tol, stacklevel=3):
                       RuntimeWarning, stacklevel=stacklevel)
 
 
+#: ``uncontrollable="keep"``: a requested pole within this relative distance of an
+#: uncontrollable mode is taken as the request to keep that mode.
+KEEP_TOL = 1e-6
+UNCONTROLLABLE = ("error", "keep")
+
+
 def place(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, pole_tol=1e-8, sweeps=5,
-          starts=None) -> Placement:
+          starts=None, uncontrollable="error") -> Placement:
     """Robust pole placement for ``u = -K x``: ``eig(A - B K) = poles``, ``kappa_2(X)`` small.
 
     Parameters
@@ -350,6 +356,15 @@ def place(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, pole_tol=1e-8, 
         start (two sweeps, refined only where it already beats the greedy start's result).
     pole_tol : float
         A warning is issued when the achieved poles are further than this (relative).
+    uncontrollable : {"error", "keep"}
+        What to do with uncontrollable modes (which no state feedback can move).
+        ``"error"`` (default): a ValueError naming them.  ``"keep"``: partial
+        placement; the poles are placed on the controllable part (an orthogonal
+        staircase basis) with ``K`` zero on its complement, and the modes stay where
+        they are.  ``poles`` then lists either all ``n`` closed-loop poles, the kept
+        modes among them (each within ``KEEP_TOL`` relative; else a ValueError naming
+        the mode), or only the ``k`` poles of the controllable part.  Kept modes in
+        the closed right half-plane give a RuntimeWarning.
 
     Returns
     -------
@@ -386,6 +401,15 @@ def place(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, pole_tol=1e-8, 
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if int(maxiter) < 1:
         raise ValueError(f"maxiter must be >= 1, got {maxiter!r}")
+    if uncontrollable not in UNCONTROLLABLE:
+        raise ValueError(f"uncontrollable must be one of {UNCONTROLLABLE}, got {uncontrollable!r}")
+    opts = dict(method=method, maxiter=maxiter, rtol=rtol, pole_tol=pole_tol, sweeps=sweeps, starts=starts)
+    if uncontrollable == "keep":
+        if not np.any(B):
+            raise ValueError("B is zero: no input reaches any state, so no pole can be moved")
+        modes, T, kc = staircase(A, B)
+        if modes.size:
+            return _place_keep(A, B, poles, modes, T, kc, opts)
     p = check_poles(poles, n)
     perm, nrs, mults = _structure_batch(p[None])
     perm, nr, mult = perm[0], int(nrs[0]), int(mults[0])
@@ -432,6 +456,77 @@ def place(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, pole_tol=1e-8, 
     pl = _make(A, B, K, X, p, perm, w, err, kap, float(g["k0"][0]), int(g["its"][0]),
                bool(g["conv"][0]), name, note)
     _warn_checks(pl, pole_tol)
+    return pl
+
+
+def _place_keep(A, B, poles, modes, T, kc, opts):
+    """Partial placement: the poles on the controllable subspace, the uncontrollable
+    ``modes`` kept (``uncontrollable="keep"`` of :func:`place`)."""
+    from scipy.optimize import linear_sum_assignment
+    n = A.shape[0]
+    try:
+        q = np.atleast_1d(np.asarray(poles, dtype=complex))
+    except (TypeError, ValueError):
+        raise ValueError(f"poles must be numbers, got {poles!r}") from None
+    if q.ndim != 1 or q.size not in (n, kc):
+        raise ValueError(f"need {n} poles (the kept uncontrollable modes among them) or the {kc} poles of "
+                         f"the controllable part, got {q.size}")
+    txt = ", ".join(f"{z:.6g}" for z in modes)
+    if q.size == n:
+        p = check_poles(q, n)
+        d = np.abs(modes[:, None] - p[None, :])
+        rows, cols = linear_sum_assignment(d)
+        scale = np.maximum(np.abs(modes[rows]), 1.0)
+        miss = rows[d[rows, cols] > KEEP_TOL * scale]
+        if miss.size:
+            raise ValueError(f"uncontrollable mode {modes[miss[0]]:.6g} is not among the requested poles: "
+                             f"with uncontrollable='keep' request the modes ({txt}) among the {n} poles, "
+                             f"or only the {kc} poles of the controllable part")
+        kept_idx = np.empty(modes.size, dtype=int)
+        kept_idx[rows] = cols
+        ctrl_idx = np.setdiff1d(np.arange(n), kept_idx)
+        pc = p[ctrl_idx]
+    else:
+        pc = check_poles(q, kc, where="controllable part")
+        p = np.concatenate([pc, modes])
+        ctrl_idx, kept_idx = np.arange(kc), kc + np.arange(modes.size)
+    bad = modes[modes.real >= 0]
+    if bad.size:
+        warnings.warn(f"place: uncontrollable mode(s) at {', '.join(f'{z:.6g}' for z in bad)} kept in the "
+                      f"closed right half-plane: the closed loop is not stable", RuntimeWarning, stacklevel=3)
+    # orthonormal basis [Qc, Qu] of the controllable subspace (spanned by T[:, :kc]) and its complement
+    Q, _ = np.linalg.qr(T[:, :kc], mode="complete")
+    Qc, Qu = Q[:, :kc], Q[:, kc:]
+    sub = place(Qc.T @ A @ Qc, Qc.T @ B, pc, **opts)
+    K = sub.K @ Qc.T
+    Acl = A - B @ K
+    # kept mode mu, eigenvector v of Au = Qu^T A Qu: x = Qc y + Qu v with
+    # (Acl_c - mu I) y = -A12 v, since the closed loop is [[Acl_c, A12], [0, Au]] in [Qc, Qu]
+    Au, A12 = Qu.T @ A @ Qu, Qc.T @ A @ Qu
+    mu, V = np.linalg.eig(Au)
+    mu_m = match(mu[None], modes[None])[0]
+    V = V[:, [int(np.argmin(np.abs(mu - z))) for z in mu_m]]
+    Aclc = Qc.T @ Acl @ Qc
+    Xk = np.empty((n, modes.size), dtype=complex)
+    for j, z in enumerate(mu_m):
+        y = np.linalg.lstsq(Aclc - z * np.eye(kc), -A12 @ V[:, j], rcond=None)[0]
+        Xk[:, j] = Qc @ y + Qu @ V[:, j]
+    X = np.empty((n, n), dtype=complex)
+    w = np.empty(n, dtype=complex)
+    X[:, ctrl_idx], w[ctrl_idx] = Qc @ sub.X, sub.poles
+    X[:, kept_idx], w[kept_idx] = Xk, mu_m
+    X /= np.linalg.norm(X, axis=0)
+    kap = float(np.linalg.cond(X))
+    err = float(rel_error(w[None], p[None])[0])
+    note = (f"partial placement: uncontrollable mode(s) {txt} kept (controllable part of dimension {kc}, "
+            f"placed by {sub.method}); kappa_2 counts the kept modes' eigenvectors, which K cannot shape")
+    if sub.note:
+        note += f"; {sub.note}"
+    pl = Placement(K=K, poles=w, requested=p, X=X, cond_X=kap, norm_K=float(np.linalg.norm(K)),
+                   pole_error=err, iterations=sub.iterations, converged=sub.converged, method=sub.method,
+                   note=note, start_cond_X=sub.start_cond_X, eig_cond=_eig_figures(X),
+                   departure_rel=_departure(Acl, w))
+    _warn_checks(pl, opts["pole_tol"])
     return pl
 
 

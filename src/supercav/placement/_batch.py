@@ -32,7 +32,7 @@ def _snap_poles(P, n):
 
 
 def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
-                starts=None) -> BatchPlacement:
+                starts=None, uncontrollable="error") -> BatchPlacement:
     """Robust pole placement for N systems at once, ``eig(A_k - B_k K_k) = poles_k``.
 
     The result equals a loop of :func:`place` over the batch (same algorithm, same
@@ -48,8 +48,9 @@ def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
     poles : array_like, shape (N, n)
         Requested poles per system [rad/s], complex ones in conjugate pairs.
     method : {"auto", "robust", "knv"}
-    maxiter, rtol, sweeps, starts
-        As for :func:`place`.
+    maxiter, rtol, sweeps, starts, uncontrollable
+        As for :func:`place` (``uncontrollable="keep"``: ``poles`` lists all n poles,
+        the kept modes among them).
 
     Returns
     -------
@@ -58,7 +59,10 @@ def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
     Raises
     ------
     ValueError
-        Bad shapes or values, naming the first offending system.
+        Bad shapes or values, or an uncontrollable mode (with ``uncontrollable="error"``),
+        naming the first offending system.  Every member whose vectorised result misses
+        its poles, or that has a requested pole near an uncontrollable mode (a PBH screen),
+        is re-run through :func:`place`, so a batch raises where a loop would.
 
     Examples
     --------
@@ -69,6 +73,8 @@ def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
     >>> res.K.shape, bool(np.all(res.cond_X < 1 + 1e-12))
     ((3, 2, 2), True)
     """
+    if uncontrollable not in ("error", "keep"):
+        raise ValueError(f"uncontrollable must be 'error' or 'keep', got {uncontrollable!r}")
     if method not in ("auto", "robust", "knv"):
         raise ValueError(f"method must be 'auto', 'robust' or 'knv' for place_batch, got {method!r}")
     try:
@@ -101,6 +107,7 @@ def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
     err = np.zeros(N)
     conv = np.ones(N, dtype=bool)
     meth = np.empty(N, dtype=object)
+    pbh = np.zeros(N, dtype=bool)
     loop = (mult > r) | (r == 1) | (r == 0)
     if n == 2:
         fast = ~loop & (r == 2)
@@ -126,6 +133,7 @@ def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
             g = _robust_group(A[rows], B[rows], lam[rows], int(v), int(rv), mth, maxiter, rtol, sweeps, starts)
             K[rows], cond[rows], conv[rows], meth[rows] = g["K"], g["kap"], g["conv"], mth
             w_int[rows] = g["w"]
+            pbh[rows] = g["pbh"]
     vec = ~loop
     if vec.any():
         wv = w_int[vec]
@@ -133,11 +141,13 @@ def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
         w[vec] = np.take_along_axis(wv, inv, 1)
         err[vec] = rel_error(wv, lam[vec])
     redo = loop | ~(err <= RECHECK_TOL)
+    redo |= pbh   # a requested pole near an uncontrollable mode: the staircase of place decides
     for k in np.flatnonzero(redo):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore") if not loop[k] else None
-                pl = place(A[k], B[k], P[k], method=method, maxiter=maxiter, rtol=rtol, sweeps=sweeps, starts=starts)
+                pl = place(A[k], B[k], P[k], method=method, maxiter=maxiter, rtol=rtol, sweeps=sweeps,
+                           starts=starts, uncontrollable=uncontrollable)
         except ValueError as exc:
             raise ValueError(f"system {k}: {exc}") from None
         K[k], w[k], cond[k], err[k], conv[k], meth[k] = pl.K, pl.poles, pl.cond_X, pl.pole_error, \

@@ -16,6 +16,10 @@ from scipy.optimize import linear_sum_assignment
 
 EPS = np.finfo(float).eps
 
+#: PBH screen of :func:`bases`, relative; generous, since it only selects the systems
+#: that the staircase test of :func:`staircase` then decides.
+PBH_SCREEN = 1e-6
+
 
 # ----------------------------------------------------------------------------- input checks
 def check_system(A, B, where: str = ""):
@@ -111,20 +115,31 @@ def input_space(B: np.ndarray, r: int):
     return U0, U1, Zp
 
 
-def bases(A, U1, lam, r):
+def bases(A, U1, lam, r, pbh=False):
     """Orthonormal bases ``S`` (N,k,n,r) of the admissible subspaces
-    ``S_l = null(U1^T (A - l I))`` [KNV1985, eq. 2.5] for the poles ``lam`` (N,k)."""
+    ``S_l = null(U1^T (A - l I))`` [KNV1985, eq. 2.5] for the poles ``lam`` (N,k).
+
+    With ``pbh=True`` also returns the PBH screen (N,) bool: some ``l`` with
+    ``sigma_min(U1^T (A - l I)) <= PBH_SCREEN ||A - l I||_F``.  A left null vector of
+    ``U1^T (A - l I)`` gives ``y = U1 z`` with ``y^H (A - l I) = 0`` and ``y^H B = 0``,
+    so the matrix loses row rank exactly when ``l`` is an uncontrollable mode (the
+    singular values come with the bases at no extra cost)."""
     N, n = A.shape[0], A.shape[1]
     k = lam.shape[1]
     if k == 0:
-        return np.zeros((N, 0, n, r), dtype=lam.dtype)
+        S = np.zeros((N, 0, n, r), dtype=lam.dtype)
+        return (S, np.zeros(N, dtype=bool)) if pbh else S
     U1t = np.swapaxes(U1, -1, -2)
     M = (U1t @ A)[:, None] - lam[:, :, None, None] * U1t[:, None]
     if M.shape[-2] == 0:
-        eye = np.broadcast_to(np.eye(n, dtype=lam.dtype), (N, k, n, n))
-        return eye.copy()
-    _, _, Vh = np.linalg.svd(M, full_matrices=True)
-    return np.swapaxes(Vh[..., n - r:, :], -1, -2).conj()
+        S = np.broadcast_to(np.eye(n, dtype=lam.dtype), (N, k, n, n)).copy()
+        return (S, np.zeros(N, dtype=bool)) if pbh else S
+    _, sv, Vh = np.linalg.svd(M, full_matrices=True)
+    S = np.swapaxes(Vh[..., n - r:, :], -1, -2).conj()
+    if not pbh:
+        return S
+    scale = np.linalg.norm(A, axis=(-2, -1))[:, None] + np.sqrt(n) * np.abs(lam)
+    return S, np.any(sv[..., -1] <= PBH_SCREEN * scale, axis=1)
 
 
 def real_form(X, lam, nr):
