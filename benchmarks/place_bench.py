@@ -30,6 +30,9 @@ from scipy.optimize import linear_sum_assignment  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "src"))
 from supercav.placement import place, place_batch  # noqa: E402
 
+EPS = np.finfo(float).eps
+NF = 6   # figures (5) + time
+
 try:
     import control  # noqa: E402
     control.place_varga(np.array([[0.0, 1], [0, 0]]), np.array([[0.0], [1]]), [-1, -2])
@@ -83,17 +86,33 @@ def random_case(n, seed):
 
 # ----------------------------------------------------------------------------- figures
 def figures(A, B, P, K, X=None):
+    """``(kappa_2, ||K||_F, pole error, backward error / eps, pole error / eig floor)``.
+
+    The forward pole error is measured with ``numpy.linalg.eig``, whose own rounding
+    moves eigenvalue ``i`` by up to about ``eps c_i ||A_cl||_2`` (``c_i`` its condition
+    number), so no gain can be shown more accurate than that *eig floor*; the backward
+    error ``max_i sigma_min(A_cl - p_i I) / ||A_cl||_2`` (each request is an exact
+    eigenvalue of a matrix that close to ``A - B K``) has no such floor.
+    """
+    import scipy.linalg as sla
     Acl = A - B @ K
-    w, V = np.linalg.eig(Acl)
+    w, vl, V = sla.eig(Acl, left=True, right=True)
     P = np.asarray(P, dtype=complex)
     _, cols = linear_sum_assignment(np.abs(w[None, :] - P[:, None]))
-    w = w[cols]
+    w, vl, vr = w[cols], vl[:, cols], V[:, cols]
     den = np.where(np.abs(P) > 0, np.abs(P), 1.0)
-    err = float(np.max(np.abs(w - P) / den))
+    ei = np.abs(w - P) / den
+    nrm = max(np.linalg.norm(Acl, 2), np.finfo(float).tiny)
+    c = np.linalg.norm(vl, axis=0) * np.linalg.norm(vr, axis=0) / np.maximum(np.abs(np.sum(vl.conj() * vr, 0)),
+                                                                             np.finfo(float).tiny)
+    floor = EPS * c * nrm / den
+    n = A.shape[0]
+    bwd = max(np.linalg.svd(Acl - p * np.eye(n), compute_uv=False)[-1] for p in P) / nrm / EPS
     if X is None:
-        X = V[:, cols]
+        X = vr
     X = np.asarray(X) / np.linalg.norm(X, axis=0)
-    return float(np.linalg.cond(X)), float(np.linalg.norm(K)), err
+    return (float(np.linalg.cond(X)), float(np.linalg.norm(K)), float(np.max(ei)), float(bwd),
+            float(np.max(ei / floor)))
 
 
 def timed(fn, repeat):
@@ -113,10 +132,10 @@ def run_methods(A, B, P, n, quick):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pl, t = timed(lambda: place(A, B, P), rep)
-        res["supercav"] = (pl.cond_X, pl.norm_K, pl.pole_error, t)
+        res["supercav"] = figures(A, B, P, pl.K, pl.X) + (t,)
         if n <= 10:
             pl3, t = timed(lambda: place(A, B, P, starts=3), rep)
-            res["supercav x3 starts"] = (pl3.cond_X, pl3.norm_K, pl3.pole_error, t)
+            res["supercav x3 starts"] = figures(A, B, P, pl3.K, pl3.X) + (t,)
         settings = [("scipy YT", "YT", {})]
         if not (quick and n > 20) and n <= 50:
             settings.append(("scipy YT tight", "YT", {"maxiter": 1000 if n <= 20 else 100, "rtol": 1e-10}))
@@ -139,25 +158,26 @@ def run_methods(A, B, P, n, quick):
 
 def table(title, rows):
     print(f"\n### {title}\n")
-    print("| case | n | m | method | kappa_2(X) | ratio vs best competitor | ||K||_F | pole error | time [ms] "
-          "| time / scipy YT |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| case | n | m | method | kappa_2(X) | ratio vs best competitor | ||K||_F | pole error "
+          "| pole error / eig floor | backward error [eps] | time [ms] | time / scipy YT |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     summary = []
     for case, n, m, res in rows:
-        comp = [v for k, v in res.items() if not k.startswith("supercav") and len(v) == 4]
+        comp = [v for k, v in res.items() if not k.startswith("supercav") and len(v) == NF]
         best = min((v[0] for v in comp), default=np.nan)
-        tyt = res.get("scipy YT", (np.nan,) * 4)
-        tyt = tyt[3] if len(tyt) == 4 else np.nan
+        tyt = res.get("scipy YT", (np.nan,) * NF)
+        tyt = tyt[-1] if len(tyt) == NF else np.nan
         for k, v in res.items():
-            if len(v) != 4:
-                print(f"| {case} | {n} | {m} | {k} | {v[0]} | | | | | |")
+            if len(v) != NF:
+                print(f"| {case} | {n} | {m} | {k} | {v[0]} | | | | | | | |")
                 continue
             ratio = v[0] / best if np.isfinite(best) else np.nan
             print(f"| {case} | {n} | {m} | {k} | {v[0]:.6g} | {ratio:.4f} | {v[1]:.4g} | {v[2]:.1e} | "
-                  f"{1e3 * v[3]:.2f} | {v[3] / tyt:.3g} |")
+                  f"{v[4]:.2f} | {v[3]:.2f} | {1e3 * v[5]:.2f} | {v[5] / tyt:.3g} |")
         if "supercav" in res:
             v = res["supercav"]
-            summary.append((case, v[0] / best if np.isfinite(best) else np.nan, v[2], v[0], v[3] / tyt))
+            summary.append((case, v[0] / best if np.isfinite(best) else np.nan, v[2], v[0], v[5] / tyt,
+                            v[4], v[3]))
     return summary
 
 
@@ -188,7 +208,7 @@ def batch_bench(quick):
                 ts = time.perf_counter() - t      # the loop only; figures below, untimed
                 errs, ks = [], []
                 for k, r in enumerate(sp):
-                    c, _, e = figures(A[k], B[k], P[k], r.gain_matrix, r.X)
+                    c, _, e, _, _ = figures(A[k], B[k], P[k], r.gain_matrix, r.X)
                     errs.append(e)
                     ks.append(c)
             print(f"| {label}{tag} | {tb:.3f} | {ts:.2f} | {ts / tb:.1f} | {res.pole_error.max():.1e} | "
@@ -225,9 +245,11 @@ def main(argv=None):
     print(f"- pole error, literature cases with kappa_2 < 1e4: worst {max(s[2] for s in lit):.1e} "
           f"(target <= 1e-13)")
     oth = [s for s in s1 + s2 if s[3] < 1e8]
-    print(f"- pole error, all cases with kappa_2 < 1e8: worst {max(s[2] for s in oth):.1e} (target <= 1e-12)")
+    print(f"- pole error, all cases with kappa_2 < 1e8: worst {max(s[2] for s in oth):.1e} (target <= 1e-12); "
+          f"worst pole error / eig floor {max(s[5] for s in oth):.2f} (below 1: within the rounding of eig "
+          f"itself), worst backward error {max(s[6] for s in oth):.2f} eps")
     print("- time / scipy YT (default settings): "
-          + ", ".join(f"{c} {tr:.2g}" for c, _, _, _, tr in s1 + s2))
+          + ", ".join(f"{s[0]} {s[4]:.2g}" for s in s1 + s2))
     print("- place_batch throughput vs loop of scipy place_poles: "
           + ", ".join(f"{c} {r:.1f}x" for c, r in bt) + " (target >= 50x)")
     return 0

@@ -133,6 +133,20 @@ class Placement:
         """:func:`robustness` of ``A - B K``, including the stability radius."""
         return robustness(np.asarray(A, float) - np.atleast_2d(np.asarray(B, float).T).T @ self.K)
 
+    def backward_error(self, A, B) -> float:
+        """Pole backward error ``max_i sigma_min(A_cl - p_i I) / ||A_cl||_2``, ``A_cl = A - B K``.
+
+        Each requested pole ``p_i`` is an exact eigenvalue of a matrix this close
+        (relative, 2-norm) to ``A_cl``.  Unlike :attr:`pole_error`, which is measured
+        with the computed eigenvalues and so cannot drop below their rounding, about
+        ``eps c_i ||A_cl||_2 / |p_i|`` for eigenvalue condition number ``c_i``, it
+        reaches the unit roundoff for a gain placed to working precision.
+        """
+        Acl = np.asarray(A, float) - np.atleast_2d(np.asarray(B, float).T).T @ self.K
+        nrm = max(float(np.linalg.norm(Acl, 2)), np.finfo(float).tiny)
+        eye = np.eye(Acl.shape[0])
+        return max(float(np.linalg.svd(Acl - z * eye, compute_uv=False)[-1]) for z in self.requested) / nrm
+
 
 @dataclass(frozen=True)
 class BatchPlacement:
@@ -322,7 +336,7 @@ KEEP_TOL = 1e-6
 UNCONTROLLABLE = ("error", "keep")
 
 
-def place(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, pole_tol=1e-8, sweeps=5,
+def place(A, B, poles, *, method="auto", maxiter=1000, rtol=1e-6, pole_tol=1e-8, sweeps=5,
           starts=None, uncontrollable="error") -> Placement:
     """Robust pole placement for ``u = -K x``: ``eig(A - B K) = poles``, ``kappa_2(X)`` small.
 

@@ -31,7 +31,7 @@ def _snap_poles(P, n):
     return out, bad
 
 
-def place_batch(A, B, poles, *, method="auto", maxiter=200, rtol=1e-6, sweeps=5,
+def place_batch(A, B, poles, *, method="auto", maxiter=1000, rtol=1e-6, sweeps=5,
                 starts=None, uncontrollable="error") -> BatchPlacement:
     """Robust pole placement for N systems at once, ``eig(A_k - B_k K_k) = poles_k``.
 
