@@ -186,6 +186,22 @@ def test_schur_method_distinct_poles():
     assert pl.method == "schur"
 
 
+def test_schur_method_single_input_backward_stable():
+    # regression: with one input, a 2x2 block (an open-loop complex pair, or two real
+    # eigenvalues receiving a pair) was assigned by least squares, leaving poles off by O(1)
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        n = int(rng.integers(2, 9))
+        A, B = rng.standard_normal((n, n)), rng.standard_normal((n, 1))
+        npair = int(rng.integers(0, n // 2 + 1))
+        pr = -rng.uniform(0.5, 5.0, npair) + 1j * rng.uniform(0.2, 3.0, npair)
+        P = np.concatenate([-rng.uniform(0.5, 5.0, n - 2 * npair), pr, pr.conj()])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")    # high kappa_2: forward error warnings expected
+            pl = place(A, B, P, method="schur")
+        assert pl.backward_error(A, B) <= 100 * np.finfo(float).eps   # backward stable, small factor
+
+
 def test_uncontrollable_mode_named():
     with pytest.raises(ValueError, match=r"uncontrollable mode\(s\) at 3"):
         place(np.diag([1.0, 2.0, 3.0]), [[1.0], [1.0], [0.0]], [-1, -2, -3])

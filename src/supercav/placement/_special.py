@@ -245,7 +245,7 @@ def schur_place(A, B, lam, nr):
                 M2 = np.diag([p1, p2])
             T22 = T[n - 2:, n - 2:]
             Ug, sg, Vgt = np.linalg.svd(g)
-            if sg[-1] > 1e-8 * sg[0]:
+            if sg.size == 2 and sg[1] > 1e-8 * sg[0]:   # two input directions: T22 - g F = M2 exactly
                 F = np.linalg.pinv(g) @ (T22 - M2)
             else:
                 # one input direction b: f from the characteristic polynomial of T22 - b f^T
