@@ -147,6 +147,16 @@ def run_methods(A, B, P, n, quick):
                 res[name] = figures(A, B, P, r.gain_matrix, r.X) + (t,)
             except Exception as exc:  # noqa: BLE001 - report, do not stop
                 res[name] = ("fail: " + str(exc)[:40],)
+        yt = res.get("scipy YT", ())
+        if len(yt) == NF:
+            # time to equal kappa_2: the least refinement budget whose result is no worse
+            # than scipy YT's (the target compares times "for equal or better kappa_2")
+            for mi in (1, 2, 5, 10, 20, 50, 100, 200):
+                plm = place(A, B, P, maxiter=mi)
+                if plm.cond_X <= yt[0]:
+                    plm, t = timed(lambda: place(A, B, P, maxiter=mi), rep)
+                    res[f"supercav maxiter={mi} (equal kappa_2)"] = figures(A, B, P, plm.K, plm.X) + (t,)
+                    break
         if HAVE_VARGA and n <= 50:
             try:
                 K, t = timed(lambda: np.asarray(control.place_varga(A, B, P)), rep)
@@ -176,8 +186,9 @@ def table(title, rows):
                   f"{v[4]:.2f} | {v[3]:.2f} | {1e3 * v[5]:.2f} | {v[5] / tyt:.3g} |")
         if "supercav" in res:
             v = res["supercav"]
+            eq = [w for k, w in res.items() if k.endswith("(equal kappa_2)")]
             summary.append((case, v[0] / best if np.isfinite(best) else np.nan, v[2], v[0], v[5] / tyt,
-                            v[4], v[3]))
+                            v[4], v[3], n, eq[0][5] / tyt if eq else np.nan))
     return summary
 
 
@@ -246,10 +257,13 @@ def main(argv=None):
           f"(target <= 1e-13)")
     oth = [s for s in s1 + s2 if s[3] < 1e8]
     print(f"- pole error, all cases with kappa_2 < 1e8: worst {max(s[2] for s in oth):.1e} (target <= 1e-12); "
-          f"worst pole error / eig floor {max(s[5] for s in oth):.2f} (below 1: within the rounding of eig "
-          f"itself), worst backward error {max(s[6] for s in oth):.2f} eps")
+          f"worst pole error / eig floor {max(s[5] for s in oth):.2f} (order 1 or below: within the "
+          f"rounding of eig itself), worst backward error {max(s[6] for s in oth):.2f} eps")
     print("- time / scipy YT (default settings): "
           + ", ".join(f"{s[0]} {s[4]:.2g}" for s in s1 + s2))
+    print("- time / scipy YT at equal or better kappa_2 (least maxiter reaching scipy YT's kappa_2): "
+          + ", ".join(f"{s[0]} (n = {s[7]}) {s[8]:.2g}" for s in s1 + s2 if np.isfinite(s[8]))
+          + " (targets: <= 1 for n <= 10, <= 0.1 at n = 50 and 100)")
     print("- place_batch throughput vs loop of scipy place_poles: "
           + ", ".join(f"{c} {r:.1f}x" for c, r in bt) + " (target >= 50x)")
     return 0
