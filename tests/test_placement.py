@@ -207,14 +207,19 @@ def test_uncontrollable_mode_named():
         place(np.diag([1.0, 2.0, 3.0]), [[1.0], [1.0], [0.0]], [-1, -2, -3])
 
 
+def _bench_random(n, seed):
+    """The seeded random case of benchmarks/place_bench.py (m = max(2, n/5), n/4 pairs)."""
+    rng = np.random.default_rng(seed)
+    A, B = rng.standard_normal((n, n)), rng.standard_normal((n, max(2, n // 5)))
+    re = -rng.uniform(0.5, 5.0, n - 2 * (n // 4))
+    pr = -rng.uniform(0.5, 5.0, n // 4) + 1j * rng.uniform(0.2, 3.0, n // 4)
+    return A, B, np.concatenate([re, pr, pr.conj()])
+
+
 def test_backward_error_at_roundoff_where_forward_error_is_not():
     # n = 10 random system of the benchmark (seed 1): the forward pole error sits at the
     # rounding of eig itself (eps c_i ||A_cl|| / |p_i|), the backward error at roundoff
-    rng = np.random.default_rng(1)
-    A, B = rng.standard_normal((10, 10)), rng.standard_normal((10, 2))
-    re = -rng.uniform(0.5, 5.0, 6)
-    pr = -rng.uniform(0.5, 5.0, 2) + 1j * rng.uniform(0.2, 3.0, 2)
-    P = np.concatenate([re, pr, pr.conj()])
+    A, B, P = _bench_random(10, 1)
     pl = place(A, B, P)
     assert pl.backward_error(A, B) <= 10 * np.finfo(float).eps   # a few roundings of A - B K
     r = robustness(A - B @ pl.K)
@@ -226,11 +231,7 @@ def test_backward_error_at_roundoff_where_forward_error_is_not():
 def test_default_maxiter_converges_at_n20():
     # the L-BFGS refinement of a 20-state system needs about 450 iterations in all; the
     # default budget must not raise a spurious non-convergence warning
-    rng = np.random.default_rng(0)
-    A, B = rng.standard_normal((20, 20)), rng.standard_normal((20, 4))
-    re = -rng.uniform(0.5, 5.0, 10)
-    pr = -rng.uniform(0.5, 5.0, 5) + 1j * rng.uniform(0.2, 3.0, 5)
-    P = np.concatenate([re, pr, pr.conj()])
+    A, B, P = _bench_random(20, 0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         pl = place(A, B, P)
