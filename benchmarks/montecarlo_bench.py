@@ -120,7 +120,8 @@ def _nonlinear(path, a):
     run_montecarlo(lin, N, a.seed, chunk_size=1000, progress=_quiet(N))
     tlin = time.perf_counter() - t0
     print(f"(e) nonlinear {spec.t_end:g} s runs, disturbance {dict(spec.disturbance)}, limits "
-          f"{[None if L is None else round(float(np.degrees(L)), 3) for L in spec.deflection_limit]} deg, "
+          f"{[None if L is None else round(float(np.degrees(L)), 3) for L in spec.deflection_limit]} deg "
+          f"(nominal; drawn per sample: {[p for p in prob.uncertainty.paths if p.startswith('actuators.')] or 'none'}), "
           f"RK4 dt = {spec.dt:.3g} s growing to {np.diff(spec.nodes).max():.3g} s, {spec.steps} steps: batched {te:.3f} s for {N} samples (linear analysis included); "
           f"{int(valid.sum())} valid, {int((c['nl_contact_fraction'][valid] > 0).sum())} with planing contact, "
           f"{int(c['nl_diverged'][valid].sum())} diverged; the linear analysis alone {tlin:.3f} s, so the "

@@ -483,17 +483,14 @@ def test_correlated_draws(paper):
 def test_nonlinear_rate_limit_and_lag_match_closedloop(dk_nonlinear):
     import dataclasses
 
-    from supercav.closedloop import Actuator, SimulationSpec, linear_state_feedback, simulate_closed_loop
+    from supercav.closedloop import SimulationSpec, linear_state_feedback, simulate_closed_loop
     from supercav.eom import PitchModel
-    from supercav.montecarlo.spec import apply_values
+    from supercav.montecarlo.spec import apply_actuators, apply_values
     from supercav.trim import trim
 
     prob0 = dk_nonlinear
     nl = prob0.nonlinear
-    lim = nl.deflection_limit[0]
-    # delta_c: rate limit and lag; delta_f: rate limit without lag (the ramp of closedloop)
-    acts = (Actuator(deflection_limit=lim, rate_limit=3.0, time_constant=0.004),
-            Actuator(deflection_limit=lim, rate_limit=2.0))
+    # delta_c: rate limit and lag; delta_f: rate limit without lag (the ramp of closedloop);
     # plain fixed steps (no kink splitting): the same steps as simulate_closed_loop
     prob = dataclasses.replace(prob0, nonlinear=dataclasses.replace(nl, rate_limit=(3.0, 2.0),
                                                                     time_constant=(0.004, 0.0), locate_kinks=False))
@@ -506,7 +503,9 @@ def test_nonlinear_rate_limit_and_lag_match_closedloop(dk_nonlinear):
     for i in range(n):
         if not cols["valid"][i]:
             continue
-        v, op = apply_values(prob.vehicle, prob.op, {p: vals[p][i] for p in prob.uncertainty.paths})
+        sample = {p: vals[p][i] for p in prob.uncertainty.paths}
+        v, op = apply_values(prob.vehicle, prob.op, sample)
+        acts = apply_actuators(prob.nonlinear.nominal_actuators(), sample)  # the example's uncertain limit
         tp = trim(PitchModel(v, op))
         names = tp.model.state_names
         x0 = tp.x.copy()
@@ -537,12 +536,26 @@ def test_nonlinear_rate_limit_and_lag_match_closedloop(dk_nonlinear):
     assert np.allclose(located["nl_max_dev_q"][ok], cols["nl_max_dev_q"][ok], rtol=1e-3)
 
 
-def test_nonlinear_kink_location_is_more_accurate(dk_nonlinear):
+@pytest.fixture(scope="module")
+def dk_nonlinear_nominal_limits():
+    """dk_nonlinear with the deflection limit at its nominal 20 deg (the example's uncertain limit removed)."""
+    from supercav.montecarlo import load_problem_text
+
+    text = (EXAMPLES / "dk2003_montecarlo.toml").read_text().replace(
+        "nonlinear_t_end = 1.0", "nonlinear_t_end = 0.1").split('[uncertainty."actuators.deflection_limit"]')[0]
+    prob = load_problem_text(text, nonlinear=True)[1]
+    assert not any(p.startswith("actuators.") for p in prob.uncertainty.paths)
+    return prob
+
+
+def test_nonlinear_kink_location_is_more_accurate(dk_nonlinear_nominal_limits):
     import dataclasses
 
     from supercav.montecarlo.nonlinear import solve_ivp_sample
 
-    prob = dk_nonlinear
+    # at the nominal limit (the samples the 10x below was measured on; with the example's uncertain
+    # limit the largest error of these 10 samples is a smooth one, the same with and without the splitting)
+    prob = dk_nonlinear_nominal_limits
     plain = dataclasses.replace(prob, nonlinear=dataclasses.replace(prob.nonlinear, locate_kinks=False))
     n = 10
     a, b = evaluate_chunk(prob, 2, 0, n), evaluate_chunk(plain, 2, 0, n)
@@ -694,3 +707,330 @@ def test_nonlinear_growing_steps_match_equal_steps(dk_nonlinear):
     assert np.allclose(a["nl_max_dev_q"][v], b["nl_max_dev_q"][v], rtol=1e-3)
     assert np.allclose(a["nl_final_dev_w"][v], b["nl_final_dev_w"][v], atol=1e-4)
     assert np.allclose(a["nl_saturated_fraction"][v], b["nl_saturated_fraction"][v], atol=0.02)
+
+
+# -- uncertain actuator limits (actuators.*) -------------------------------------------------------
+
+def _dk_text(t_end=0.1, actuators="deflection_limit_deg = 20.0", uncertainty="", montecarlo=""):
+    """The dk2003 example with short runs, its [actuators] body replaced, its own uncertain limit removed and
+    ``uncertainty`` tables appended (after the others: the draws of the other parameters stay the same)."""
+    text = (EXAMPLES / "dk2003_montecarlo.toml").read_text().split('[uncertainty."actuators.deflection_limit"]')[0]
+    text = text.replace("nonlinear_t_end = 1.0", f"nonlinear_t_end = {t_end}\n{montecarlo}")
+    return text.replace("deflection_limit_deg = 20.0", actuators) + "\n" + uncertainty
+
+
+def _unc(path, **table):
+    """One [uncertainty."path"] table as TOML text."""
+    body = "\n".join(f"{k} = {v!r}" if not isinstance(v, str) else f'{k} = "{v}"' for k, v in table.items())
+    return f'\n[uncertainty."{path}"]\n{body}\n'
+
+
+def _load(text, nonlinear=True):
+    from supercav.montecarlo import load_problem_text
+
+    return load_problem_text(text, nonlinear=nonlinear)[1]
+
+
+@pytest.mark.parametrize("actuators, path, match", [
+    ("deflection_limit_deg = 20.0", "actuators.delta_c.stiffness", "unknown parameter 'actuators.delta_c.stiffness'"),
+    ("deflection_limit_deg = 20.0", "actuators.delta_x.rate_limit", "unknown parameter 'actuators.delta_x"),
+    ("deflection_limit_deg = 20.0", "actuators.delta_c.deflection_limit_deg", "no _deg variant"),
+    ("deflection_limit_deg = 20.0", "actuators.delta_c.rate_limit", "nominal rate_limit of delta_c is unset"),
+    ("deflection_limit_deg = 20.0", "actuators.time_constant", "unset \\(0 = no lag\\)"),
+    ("deflection_limit_deg = 20.0\n[actuators.delta_f]\ndeflection_limit_deg = 25.0", "actuators.deflection_limit",
+     "nominal values differ"),
+])
+def test_actuator_path_validation(actuators, path, match):
+    with pytest.raises(ValueError, match=match):
+        _load(_dk_text(actuators=actuators, uncertainty=_unc(path, distribution="normal", rel_std=0.1)))
+
+
+def test_actuator_path_needs_actuators_and_no_double_listing(paper):
+    v, op = paper
+    with pytest.raises(ValueError, match="needs an \\[actuators\\] section"):  # paper.toml: ideal actuators
+        parse_uncertainty({"actuators.delta_c.deflection_limit": {"distribution": "normal", "rel_std": 0.1}}, v, op)
+    text = _dk_text(uncertainty=_unc("actuators.deflection_limit", distribution="normal", rel_std=0.1)
+                    + _unc("actuators.delta_f.deflection_limit", distribution="normal", rel_std=0.1))
+    with pytest.raises(ValueError, match="both set the deflection_limit of delta_f"):
+        _load(text)
+
+
+def test_actuator_nominal_and_common_draw():
+    from supercav.montecarlo.spec import actuator_overrides, apply_actuators
+
+    prob = _load(_dk_text(actuators="deflection_limit_deg = 20.0\nrate_limit = 5.0",
+                          uncertainty=_unc("actuators.deflection_limit", distribution="normal", rel_std=0.1)
+                          + _unc("actuators.delta_f.rate_limit", distribution="uniform", low=4.0, high=6.0)))
+    d = dict((x.path, x) for x in prob.uncertainty.distributions)
+    assert d["actuators.deflection_limit"].a == pytest.approx(np.radians(20.0))  # mean: the nominal, in radians
+    assert prob.nominal()["actuators.delta_f.rate_limit"] == 5.0
+    vals = sample_values(prob.uncertainty, 3, 0, 5)
+    ov = actuator_overrides(vals)
+    assert ov["deflection_limit"][0] is ov["deflection_limit"][1]  # one draw for both inputs
+    assert ov["rate_limit"][0] is None and _same(ov["rate_limit"][1], vals["actuators.delta_f.rate_limit"])
+    acts = apply_actuators(prob.actuators, {p: vals[p][2] for p in vals})
+    assert acts[0].deflection_limit == acts[1].deflection_limit == vals["actuators.deflection_limit"][2]
+    assert acts[0].rate_limit == 5.0 and acts[1].rate_limit == vals["actuators.delta_f.rate_limit"][2]
+
+
+def test_actuator_invalid_samples_are_recorded():
+    from supercav.montecarlo.summary import summarize
+
+    # wide spreads: some limits are drawn negative, some lags shorter than the RK4 step
+    unc = (_unc("actuators.delta_c.deflection_limit", distribution="normal", rel_std=0.8)
+           + _unc("actuators.delta_c.time_constant", distribution="uniform", low=0.0, high=0.004))
+    text = _dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\ntime_constant = 0.002",
+                    uncertainty=unc)
+    nl, lin = _load(text), _load(text, nonlinear=False)
+    assert nl.nonlinear.steps_dt <= 0.1 * 0.002 * (1 + 1e-12)  # uniform from 0: the step floored at a tenth
+    n = 120
+    a, b = evaluate_chunk(nl, 4, 0, n), evaluate_chunk(lin, 4, 0, n)
+    vals = sample_values(nl.uncertainty, 4, 0, n)
+    L, tau = vals["actuators.delta_c.deflection_limit"], vals["actuators.delta_c.time_constant"]
+    reasons = a["reason"]
+    neg = np.array(["actuators.delta_c.deflection_limit must be > 0" in r for r in reasons])
+    short = np.array(["actuators.delta_c.time_constant" in r and "shorter than the RK4 step" in r for r in reasons])
+    assert neg.any() and short.any()
+    assert np.array_equal(neg, L <= 0)  # every negative draw, and only those (the check comes first)
+    assert np.array_equal(short, (L > 0) & (tau < nl.nonlinear.steps_dt))
+    assert np.all(np.isnan(a["abscissa"][neg | short])) and np.all(np.isnan(a["nl_max_dev_q"][neg | short]))
+    assert _same(a["actuators.delta_c.deflection_limit"], L)  # the drawn values are in the table, invalid too
+    # the linear analysis alone: a negative limit is still a non-physical sample, a short lag is not
+    assert _same(b["reason"][~short], a["reason"][~short]) and (b["reason"][short] == "").any()
+    assert not any("RK4" in r for r in b["reason"])
+    s = summarize(a, nl, n, 4)
+    assert s["invalid"]["count"] == int((~a["valid"]).sum()) >= int(neg.sum() + short.sum())
+    # the linear results do not depend on the actuators: the same bits as without the actuator parameters
+    plain = evaluate_chunk(_load(_dk_text(), nonlinear=False), 4, 0, n)
+    ok = b["valid"]
+    for c in ("abscissa", "damping", "pole0_re", "rise_time_s", "settling_time_s", "trim_delta_c"):
+        assert _same(b[c][ok], plain[c][ok]), c
+
+
+def test_nonlinear_uncertain_actuators_match_solve_ivp():
+    from supercav.montecarlo.nonlinear import solve_ivp_sample
+
+    unc = (_unc("actuators.deflection_limit", distribution="lognormal", log_std=0.3)
+           + _unc("actuators.delta_c.time_constant", distribution="uniform", rel_half_width=0.5))
+    prob = _load(_dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\ntime_constant = 0.002",
+                          uncertainty=unc))
+    n = 10
+    cols = evaluate_chunk(prob, 2, 0, n)
+    vals = sample_values(prob.uncertainty, 2, 0, n)
+    nominal = evaluate_chunk(_load(_dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\n"
+                                                      "time_constant = 0.002")), 2, 0, n)
+    checked = 0
+    for i in range(n):
+        ref = solve_ivp_sample(prob, {p: vals[p][i] for p in prob.uncertainty.paths}, rtol=1e-11, atol=1e-13)
+        if ref is None:
+            assert not cols["valid"][i]
+            continue
+        checked += 1
+        # as test_nonlinear_batched_matches_solve_ivp (RK4 at |lambda| dt = 0.25, kinks located; the lag's rate
+        # clip is a kink not located): measured 8e-5 relative on the peak pitch rate, 5e-8 m/s on the final dw
+        assert cols["nl_max_dev_q"][i] == pytest.approx(ref["nl_max_dev_q"], rel=1e-3)
+        assert abs(cols["nl_final_dev_w"][i] - ref["nl_final_dev_w"]) < 1e-3
+    assert checked >= 6
+    v = cols["valid"]
+    assert (cols["nl_saturated_fraction"][v] > 0).any()  # the runs reach their (sampled) limits
+    # the sampled limits and lags change the runs (the nominal actuators give other results)
+    assert np.max(np.abs(cols["nl_max_dev_q"][v] / nominal["nl_max_dev_q"][v] - 1)) > 1e-2
+
+
+def test_nonlinear_uncertain_rate_limits_match_closedloop():
+    import dataclasses
+
+    from supercav.closedloop import SimulationSpec, linear_state_feedback, simulate_closed_loop
+    from supercav.eom import PitchModel
+    from supercav.montecarlo.spec import apply_actuators, apply_values
+    from supercav.trim import trim
+
+    # delta_c: lag and rate limit, delta_f: rate limit without a lag (the ramp), all three per sample
+    unc = (_unc("actuators.delta_c.rate_limit", distribution="uniform", low=2.0, high=4.0)
+           + _unc("actuators.delta_f.rate_limit", distribution="lognormal", log_std=0.3)
+           + _unc("actuators.delta_c.time_constant", distribution="uniform", low=0.003, high=0.005))
+    prob = _load(_dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\nrate_limit = 3.0\n"
+                                    "time_constant = 0.004\n[actuators.delta_f]\nrate_limit = 2.0",
+                          uncertainty=unc))
+    prob = dataclasses.replace(prob, nonlinear=dataclasses.replace(prob.nonlinear, locate_kinks=False))
+    n = 8
+    cols = evaluate_chunk(prob, 5, 0, n)
+    vals = sample_values(prob.uncertainty, 5, 0, n)
+    K = np.asarray(prob.controller.K)
+    nl = prob.nonlinear
+    smooth = 0
+    for i in range(n):
+        if not cols["valid"][i]:
+            continue
+        sample = {p: vals[p][i] for p in prob.uncertainty.paths}
+        v, op = apply_values(prob.vehicle, prob.op, sample)
+        acts = apply_actuators(prob.actuators, sample)
+        assert (acts[0].rate_limit, acts[1].rate_limit) == (sample["actuators.delta_c.rate_limit"],
+                                                            sample["actuators.delta_f.rate_limit"])
+        tp = trim(PitchModel(v, op))
+        names = tp.model.state_names
+        x0 = tp.x.copy()
+        for k, val in nl.disturbance:
+            x0[names.index(k)] += val
+        spec = SimulationSpec(t_end=nl.t_end, dt=nl.steps_dt, actuators=acts)
+        res = simulate_closed_loop(tp.model, x0, linear_state_feedback(K, tp.x, tp.u), spec, u_trim=tp.u)
+        iq = names.index("q")
+        ref_q = np.abs(res.x[:, iq] - tp.x[iq]).max()
+        if not res.events["switching"] and cols["nl_contact_fraction"][i] == 0:
+            smooth += 1
+            # the same RK4 steps with the sample's actuators: rounding only, as test_nonlinear_rate_limit_and_lag_...
+            assert cols["nl_max_dev_q"][i] == pytest.approx(ref_q, rel=1e-10)
+        else:  # planing switching located by closedloop only, as there (measured 7e-6)
+            assert cols["nl_max_dev_q"][i] == pytest.approx(ref_q, rel=1e-3)
+    assert smooth >= 4
+
+
+def test_nonlinear_uncertain_actuators_identical_whatever_the_chunk_size():
+    unc = (_unc("actuators.deflection_limit", distribution="lognormal", log_std=0.3)
+           + _unc("actuators.delta_c.rate_limit", distribution="uniform", low=2.0, high=4.0)
+           + _unc("actuators.delta_c.time_constant", distribution="uniform", low=0.003, high=0.005)
+           + _unc("actuators.delta_f.rate_limit", distribution="lognormal", log_std=0.3))
+    prob = _load(_dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\nrate_limit = 3.0\n"
+                                    "time_constant = 0.004\n[actuators.delta_f]\nrate_limit = 2.0",
+                          uncertainty=unc))
+    a = run_montecarlo(prob, 24, 4, chunk_size=24, progress=_quiet(24))
+    assert a.columns["valid"].sum() >= 12 and (a.columns["nl_saturated_fraction"][a.columns["valid"]] > 0).any()
+    for chunk in (1, 5):
+        b = run_montecarlo(prob, 24, 4, chunk_size=chunk, progress=_quiet(24))
+        for c, col in a.columns.items():
+            assert _same(col, b.columns[c]), (chunk, c)
+
+
+def test_run_batch_rejects_bad_actuator_arrays(dk_nonlinear):
+    from supercav.montecarlo import kernels as kn
+    from supercav.montecarlo.nonlinear import run_batch
+
+    prob = dk_nonlinear
+    v, op = prob.vehicle, prob.op
+    from supercav.eom import PitchModel
+
+    bm = kn.BatchModel.from_models([PitchModel(v, op)] * 3)
+    u, thrust, reason, _ = kn.trim_b(bm)
+    bm = bm.with_thrust(thrust)
+    x = bm.trim_state()
+    K = np.asarray(prob.controller.K)
+    with pytest.raises(ValueError, match="unset in the nominal run"):
+        run_batch(bm, x, u, K, prob.nonlinear, actuators={"rate_limit": [np.ones(3), None]})
+    with pytest.raises(ValueError, match="finite and > 0"):
+        run_batch(bm, x, u, K, prob.nonlinear, actuators={"deflection_limit": [np.array([0.3, -0.1, 0.3]), None]})
+    with pytest.raises(ValueError, match="shape"):
+        run_batch(bm, x, u, K, prob.nonlinear, actuators={"deflection_limit": [np.ones(2), None]})
+
+
+def test_cli_notes_actuators_without_nonlinear(tmp_path, capsys):
+    out = tmp_path / "lin"
+    assert _run_cli(["montecarlo", str(EXAMPLES / "dk2003_montecarlo.toml"), "--n", "6", "--seed", "0",
+                     "--out", str(out), "--no-figures"]) == 0
+    assert "actuators.deflection_limit act on the --nonlinear runs only" in capsys.readouterr().err
+    assert "actuators.deflection_limit" in read_table(next(out.glob("samples.*")))
+
+
+# -- fins.area --------------------------------------------------------------------------------------
+
+def test_fin_area_scales_chord_and_span_at_fixed_aspect_ratio(paper_problem):
+    import dataclasses
+
+    from supercav.eom import PitchModel
+    from supercav.montecarlo.spec import apply_values, nominal_value
+
+    v, op = paper_problem.vehicle, paper_problem.op
+    a0 = nominal_value(v, op, "fins.area")
+    assert a0 == v.fins.chord * v.fins.span
+    va, _ = apply_values(v, op, {"fins.area": 1.3 * a0})
+    k = np.sqrt(1.3)
+    assert va.fins.chord == pytest.approx(k * v.fins.chord, rel=1e-14)
+    assert va.fins.span == pytest.approx(k * v.fins.span, rel=1e-14)
+    assert va.fins.chord * va.fins.span == pytest.approx(1.3 * a0, rel=1e-14)
+    assert va.fins.span / va.fins.chord == pytest.approx(v.fins.span / v.fins.chord, rel=1e-14)
+    # the sample is the model built with the scaled chord and span: the same fin force area (eq. 6), and it grows
+    built = dataclasses.replace(v, fins=dataclasses.replace(v.fins, chord=va.fins.chord, span=va.fins.span))
+    assert PitchModel(va, op).area_f == PitchModel(built, op).area_f > PitchModel(v, op).area_f
+    # and the same record as a problem whose nominal vehicle has them
+    spec = parse_uncertainty({"fins.area": {"distribution": "normal", "rel_std": 0.1}}, v, op)
+    prob = dataclasses.replace(paper_problem, uncertainty=spec)
+    ref = dataclasses.replace(paper_problem, vehicle=built, uncertainty=parse_uncertainty(
+        {"mass.mass": {"distribution": "normal", "rel_std": 0.1}}, v, op))
+    r1 = evaluate_sample(prob, {"fins.area": 1.3 * a0})
+    r2 = evaluate_sample(ref, {"mass.mass": v.mass.mass})
+    assert r1["valid"] and r1["abscissa"] == r2["abscissa"] and r1["pole0_im"] == r2["pole0_im"]
+    assert r1["abscissa"] != evaluate_sample(prob, {"fins.area": a0})["abscissa"]
+
+
+def test_fin_area_batched_and_invalid(paper_problem):
+    import dataclasses
+
+    v, op = paper_problem.vehicle, paper_problem.op
+    spec = parse_uncertainty({"fins.area": {"distribution": "normal", "rel_std": 0.6}}, v, op)  # wide: some < 0
+    prob = dataclasses.replace(paper_problem, uncertainty=spec)
+    n = 30
+    cols = evaluate_chunk(prob, 1, 0, n)
+    vals = sample_values(spec, 1, 0, n)["fins.area"]
+    bad = vals <= 0
+    assert bad.any() and cols["valid"][~bad].sum() >= 10
+    assert all("fins.area must be > 0" in r for r in cols["reason"][bad])
+    for i in range(n):
+        rec = evaluate_sample(prob, {"fins.area": vals[i]}, i)
+        assert rec["valid"] == cols["valid"][i] and rec["reason"] == cols["reason"][i]
+        if rec["valid"]:  # tolerance as test_batched_equals_per_sample
+            assert cols["abscissa"][i] == pytest.approx(rec["abscissa"], rel=1e-8)
+
+
+def test_fin_area_errors(paper):
+    from supercav.vehicle import preset
+
+    v, op = preset("dk2003")
+    with pytest.raises(ValueError, match="'paper' fin model.*fins.effectiveness"):
+        parse_uncertainty({"fins.area": {"distribution": "normal", "rel_std": 0.1}}, v, op)
+    v, op = paper
+    with pytest.raises(ValueError, match="fins.area .* cannot vary together with fins.chord or fins.span"):
+        parse_uncertainty({"fins.area": {"distribution": "normal", "rel_std": 0.1},
+                           "fins.span": {"distribution": "normal", "rel_std": 0.1}}, v, op)
+
+
+# -- [montecarlo] step-grid settings ------------------------------------------------------------------
+
+@pytest.mark.parametrize("table, match", [
+    ({"nonlinear_dt_growth": 0.9}, "nonlinear_dt_growth must be a number >= 1"),
+    ({"nonlinear_dt_growth": "1.05"}, "nonlinear_dt_growth must be a number >= 1"),
+    ({"nonlinear_dt_growth": float("inf")}, "nonlinear_dt_growth must be a number >= 1"),
+    ({"nonlinear_dt_max_factor": 0.5}, "nonlinear_dt_max_factor must be a number >= 1"),
+    ({"nonlinear_hold_steps": -1}, "nonlinear_hold_steps must be an integer >= 0"),
+    ({"nonlinear_hold_steps": 2.5}, "nonlinear_hold_steps must be an integer >= 0"),
+    ({"nonlinear_hold_steps": True}, "nonlinear_hold_steps must be an integer >= 0"),
+    ({"nonlinear_dt_grow": 1.0}, "unknown key"),
+])
+def test_step_grid_settings_validation(table, match):
+    with pytest.raises(ValueError, match=match):
+        parse_settings(table)
+
+
+def test_step_grid_settings_reach_the_runs(tmp_path):
+    default = _load(_dk_text())
+    assert default.nonlinear.steps < round(0.1 / default.nonlinear.steps_dt)  # the growing grid
+    equal = _load(_dk_text(montecarlo="nonlinear_dt_growth = 1"))
+    nl = equal.nonlinear
+    assert nl.dt_growth == 1.0 and nl.dt == default.nonlinear.dt
+    assert np.array_equal(nl.nodes, np.linspace(0.0, 0.1, int(np.ceil(0.1 / nl.dt - 1e-9)) + 1))  # equal steps
+    custom = _load(_dk_text(montecarlo="nonlinear_dt_growth = 1.1\nnonlinear_dt_max_factor = 3\n"
+                                       "nonlinear_hold_steps = 10")).nonlinear
+    h = np.diff(custom.nodes)
+    assert (custom.dt_growth, custom.dt_max_factor, custom.hold_steps) == (1.1, 3.0, 10)
+    assert np.allclose(h[:10], h[0]) and h[10] == pytest.approx(1.1 * h[0]) and h.max() == pytest.approx(3 * h[0])
+    assert default.digest() != equal.digest()  # a resume does not mix the two
+    # end to end: the command with equal steps
+    cfg = tmp_path / "equal.toml"
+    cfg.write_text(_dk_text(montecarlo="nonlinear_dt_growth = 1"))
+    out = tmp_path / "eq"
+    assert _run_cli(["montecarlo", str(cfg), "--n", "8", "--seed", "2", "--nonlinear", "--out", str(out),
+                     "--no-figures"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["nonlinear"]["runs"] == s["valid"] > 0
+    cols = read_table(next(out.glob("samples.*")))
+    ref = evaluate_chunk(equal, 2, 0, 8)
+    v = ref["valid"]
+    assert np.allclose(cols["nl_max_dev_q"][v], ref["nl_max_dev_q"][v], rtol=1e-12)

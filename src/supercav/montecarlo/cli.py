@@ -63,6 +63,12 @@ def cmd_montecarlo(args) -> int:
     ctrl = problem.controller
     _say(f"supercav montecarlo: {args.n} samples, seed {args.seed}, controller {ctrl.name} ({ctrl.note}), "
          f"uncertain: {', '.join(problem.uncertainty.paths)}")
+    from .spec import is_actuator_path
+
+    act = [p for p in problem.uncertainty.paths if is_actuator_path(p)]
+    if act and problem.nonlinear is None:
+        _say(f"note: {', '.join(act)} act on the --nonlinear runs only (the linear analysis does not depend on "
+             "the actuators); their drawn values are in the table")
     out = Path(args.out)
     try:
         res = run_montecarlo(problem, args.n, args.seed, out=out, resume=args.resume, workers=args.workers,

@@ -15,6 +15,11 @@ speed): poles, stability, damping of the least-damped pole, and the rise time,
 overshoot and settling time of the unit step of ``step_input`` seen on
 ``step_output`` (definitions of :func:`supercav.analysis.step_metrics`).  A sample
 that fails anywhere is kept, marked invalid with the reason.
+
+The linear analysis does not depend on the actuators: uncertain ``actuators.*`` parameters act
+on the ``--nonlinear`` runs only (:mod:`.nonlinear`).  Their drawn values are still in the table,
+and a non-physical draw (a limit <= 0, a time constant < 0, and with ``--nonlinear`` a lag
+shorter than the RK4 step) makes the whole sample invalid, with the reason, in both evaluators.
 """
 
 from __future__ import annotations
@@ -33,11 +38,13 @@ from ..linearize import linearize
 from ..trim import trim
 from . import kernels as kn
 from .sampling import sample_values
-from .spec import MonteCarloSettings, UncertaintySpec, apply_values, nominal_value
+from .spec import (MonteCarloSettings, UncertaintySpec, actuator_overrides, apply_actuators, apply_values,
+                   is_actuator_path, nominal_value)
 
 __all__ = ["NominalController", "MonteCarloProblem", "design_controller", "load_gain", "evaluate_chunk",
            "make_problem", "load_problem", "load_problem_text",
-           "evaluate_sample", "record_columns", "STEP_T_END_FACTOR"]
+           "evaluate_sample", "record_columns", "lag_floor", "STEP_T_END_FACTOR", "LAG_QUANTILE",
+           "LAG_FLOOR_FRACTION"]
 
 #: Step-response window ``STEP_T_END_FACTOR / min|Re(pole)|`` [s], as
 #: :func:`supercav.analysis.closed_loop_steps` (about 2.5 settling times of the slowest mode).
@@ -94,6 +101,9 @@ class MonteCarloProblem:
     analysis_states : tuple of str
     nonlinear : NonlinearSpec or None
         The closed-loop nonlinear run of each sample (``--nonlinear``), or None.
+    actuators : tuple of Actuator
+        The nominal ``[actuators]`` of the configuration, one per input (empty: none), for the
+        ``actuators.*`` parameters.
     """
 
     vehicle: object
@@ -103,6 +113,7 @@ class MonteCarloProblem:
     controller: NominalController
     analysis_states: tuple
     nonlinear: object = None
+    actuators: tuple = ()
 
     @property
     def state_names(self) -> tuple:
@@ -110,7 +121,7 @@ class MonteCarloProblem:
 
     def nominal(self) -> dict:
         """Nominal values of the uncertain parameters."""
-        return {p: nominal_value(self.vehicle, self.op, p) for p in self.uncertainty.paths}
+        return {p: nominal_value(self.vehicle, self.op, p, self.actuators) for p in self.uncertainty.paths}
 
     def digest(self) -> str:
         """Hash of what determines the results (for ``--resume``)."""
@@ -119,7 +130,7 @@ class MonteCarloProblem:
                 "K": np.asarray(self.controller.K).tobytes().hex(), "states": self.analysis_states,
                 "schedule": (None if self.controller.schedule is None
                              else np.asarray(self.controller.schedule.gains).tobytes().hex()),
-                "nonlinear": repr(self.nonlinear)}
+                "nonlinear": repr(self.nonlinear), "actuators": repr(self.actuators)}
         return hashlib.sha256(json.dumps(desc, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -227,7 +238,10 @@ def make_problem(cfg, uncertainty: UncertaintySpec, settings: MonteCarloSettings
 
     With ``nonlinear``, each sample also gets a closed-loop nonlinear run
     (:mod:`.nonlinear`) from the ``[simulation]`` initial offsets with the ``[actuators]``
-    position limits.
+    (position and rate limits, lags; the sample's own values where ``actuators.*`` vary).  Its
+    default first step (no ``[montecarlo] nonlinear_dt``) resolves the fastest nominal closed-loop
+    pole and every lag: a nominal one, and for an uncertain ``time_constant`` the low end of its
+    distribution (:func:`lag_floor`), so that few draws are shorter than the step (invalid samples).
     """
     names = controller.state_names
     states = settings.analysis_states or controller.feedback_states
@@ -240,17 +254,64 @@ def make_problem(cfg, uncertainty: UncertaintySpec, settings: MonteCarloSettings
     if settings.step_input not in INPUT_NAMES:
         raise ValueError(f"[montecarlo].step_input must be one of {', '.join(INPUT_NAMES)}, "
                          f"got {settings.step_input!r}")
-    prob = MonteCarloProblem(cfg.vehicle.without_cavity_memory(), cfg.op, uncertainty, settings, controller, tuple(states))
-    rec = evaluate_sample(prob, {p: nominal_value(cfg.vehicle, cfg.op, p) for p in uncertainty.paths}, 0)
+    acts = tuple(cfg.simulation.actuators or ())
+    prob = MonteCarloProblem(cfg.vehicle.without_cavity_memory(), cfg.op, uncertainty, settings, controller,
+                             tuple(states), actuators=acts)
+    rec = evaluate_sample(prob, {p: nominal_value(cfg.vehicle, cfg.op, p, acts) for p in uncertainty.paths}, 0)
     if not rec["valid"]:
         raise ValueError(f"the nominal model cannot be analysed: {rec['reason']}")
     poles = np.array([complex(rec[f"pole{k}_re"], rec[f"pole{k}_im"]) for k in range(len(states))])
     ctrl = dataclasses.replace(controller, nominal_poles=poles)
-    nl = _nonlinear_spec(cfg, settings, controller) if nonlinear else None
+    nl = _nonlinear_spec(cfg, settings, controller, uncertainty) if nonlinear else None
     return dataclasses.replace(prob, controller=ctrl, nonlinear=nl)
 
 
-def _nonlinear_spec(cfg, settings, controller):
+#: Quantile of an uncertain actuator time constant that the default first step resolves
+#: (:func:`lag_floor`), and the floor of that step relative to the nominal time constant.
+LAG_QUANTILE = 1e-3
+LAG_FLOOR_FRACTION = 0.1
+
+
+def lag_floor(dist, nominal: float) -> float:
+    """Smallest time constant [s] the default step of the nonlinear runs resolves for an uncertain lag.
+
+    The low end of the distribution: its lower bound where it has one (``uniform``, the ``low`` of
+    ``truncnormal``, the smallest ``grid`` value), else its :data:`LAG_QUANTILE` quantile; at least
+    :data:`LAG_FLOOR_FRACTION` of the nominal value (a wide normal would otherwise ask for a
+    vanishing step).  Draws below the step are invalid samples, with the reason.
+
+    Parameters
+    ----------
+    dist : Distribution
+        Of an ``actuators.*time_constant`` path [s].
+    nominal : float
+        Its nominal time constant [s], > 0.
+
+    Returns
+    -------
+    float
+        The time constant [s] that the default first step must not exceed.
+
+    Examples
+    --------
+    >>> from supercav.montecarlo.spec import Distribution
+    >>> lag_floor(Distribution("actuators.time_constant", "uniform", 0.003, 0.005), 0.004)
+    0.003
+    >>> lag_floor(Distribution("actuators.time_constant", "uniform", 0.0, 0.008), 0.004)
+    0.0004
+    """
+    if dist.kind == "grid":
+        low = min(dist.values)
+    elif dist.kind == "uniform":
+        low = dist.a
+    elif dist.kind == "truncnormal" and np.isfinite(dist.low):
+        low = dist.low
+    else:
+        low = float(dist.from_uniform(np.array([LAG_QUANTILE]))[0])
+    return max(float(low), LAG_FLOOR_FRACTION * nominal)
+
+
+def _nonlinear_spec(cfg, settings, controller, uncertainty=None):
     from ..simjob import physical_limits
     from .nonlinear import NonlinearSpec, rk4_dt
 
@@ -261,13 +322,19 @@ def _nonlinear_spec(cfg, settings, controller):
     acts = cfg.simulation.actuators
     dt = settings.nonlinear_dt
     if not dt:  # default: resolve the fastest closed-loop pole and every actuator lag
-        dt = min([rk4_dt(full, t_end)] + [a.time_constant for a in acts or () if a.time_constant > 0])
+        lags = [a.time_constant for a in acts or () if a.time_constant > 0]
+        for d in (uncertainty.distributions if uncertainty is not None else ()):
+            if is_actuator_path(d.path) and d.path.endswith(".time_constant"):
+                lags.append(lag_floor(d, nominal_value(vehicle, cfg.op, d.path, acts or ())))
+        dt = min([rk4_dt(full, t_end)] + lags)
     lim = tuple(a.deflection_limit for a in acts) if acts else (None, None)
     rate = tuple(a.rate_limit for a in acts) if acts else ()
     tau = tuple(float(a.time_constant) for a in acts) if acts else ()
     dist = tuple(sorted((k, float(v)) for k, v in cfg.simulation.initial.items()))
     return NonlinearSpec(t_end=t_end, dt=min(dt, t_end), disturbance=dist, deflection_limit=lim,
-                         limits=physical_limits(lm.point.model), rate_limit=rate, time_constant=tau)
+                         limits=physical_limits(lm.point.model), rate_limit=rate, time_constant=tau,
+                         dt_growth=settings.nonlinear_dt_growth, dt_max_factor=settings.nonlinear_dt_max_factor,
+                         hold_steps=settings.nonlinear_hold_steps)
 
 
 def record_columns(problem: MonteCarloProblem) -> tuple:
@@ -306,6 +373,15 @@ def _closed(problem, A, B, K=None):
     return Acl, B[..., ia, :]
 
 
+def _check_actuators(problem, values: dict) -> None:
+    """Raise the ``ValueError`` of a non-physical actuator draw of one sample (nothing without ``actuators.*``)."""
+    if not any(is_actuator_path(p) for p in values):
+        return
+    apply_actuators(problem.actuators, values)
+    if problem.nonlinear is not None:
+        problem.nonlinear.check_actuator_values(values)
+
+
 def evaluate_chunk(problem: MonteCarloProblem, seed: int, start: int, stop: int) -> dict:
     """Evaluate samples ``start..stop-1`` with the vectorised kernels; returns the table columns.
 
@@ -320,7 +396,9 @@ def evaluate_chunk(problem: MonteCarloProblem, seed: int, start: int, stop: int)
     models, good = [], []
     for j in range(len(idx)):
         try:
-            v, op = apply_values(problem.vehicle, problem.op, {p: values[p][j] for p in paths})
+            vals = {p: values[p][j] for p in paths}
+            v, op = apply_values(problem.vehicle, problem.op, vals)
+            _check_actuators(problem, vals)
             models.append(PitchModel(v, op))
             good.append(j)
         except (ValueError, TypeError) as exc:
@@ -361,8 +439,9 @@ def evaluate_chunk(problem: MonteCarloProblem, seed: int, start: int, stop: int)
         from .nonlinear import run_batch
 
         keep = np.flatnonzero(finite)
+        over = actuator_overrides({p: values[p][g] for p in paths if is_actuator_path(p)})
         nl = run_batch(bm.take(keep), x[keep], uu, Kg if sched else np.asarray(problem.controller.K, dtype=float),
-                       problem.nonlinear)
+                       problem.nonlinear, actuators=over or None)
         for c, vals in nl.items():
             cols[c][g] = vals
     return cols
@@ -401,6 +480,7 @@ def evaluate_sample(problem: MonteCarloProblem, values: dict, index: int = 0) ->
     rec.update({p: float(values[p]) for p in problem.uncertainty.paths})
     try:
         v, op = apply_values(problem.vehicle, problem.op, values)
+        _check_actuators(problem, values)
         tp = trim(PitchModel(v, op))
         import warnings
 
@@ -456,7 +536,7 @@ def load_problem_text(text: str, *, source: str = "config", controller: str | No
     cfg = loads_config(base, source=source, base_dir=base_dir)
     if not unc:
         raise ValueError(f"{source}: no [uncertainty] section: nothing varies (see supercav.montecarlo.spec)")
-    spec = parse_uncertainty(unc, cfg.vehicle, cfg.op)
+    spec = parse_uncertainty(unc, cfg.vehicle, cfg.op, tuple(cfg.simulation.actuators or ()))
     settings = parse_settings(mc)
     return cfg, make_problem(cfg, spec, settings, design_controller(cfg, controller), nonlinear=nonlinear)
 

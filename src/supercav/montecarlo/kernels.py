@@ -330,8 +330,10 @@ def trim_b(bm: BatchModel, *, tol: float = 1e-10, max_iter: int = 50):
     scale = np.stack([weight, weight * bm.length], axis=-1)
     reason = np.full(N, "", dtype=object)
     no_fins = bm.area_f <= 0.0
-    reason[no_fins] = ("no trim exists: the fins are entirely inside the cavity, so they give no force;"
-                       " the vehicle is not controllable by the fins")
+    for i in np.flatnonzero(no_fins):  # the reason of supercav.trim.trim, word for word
+        reason[i] = (f"no trim exists: the fins are entirely inside the cavity (cavity radius at the fins "
+                     f"{bm.rcav_f[i]:.4g} m >= fin tip radius {bm.tip[i]:.4g} m), so they give no force;"
+                     " the vehicle is not controllable by the fins")
     p = np.zeros((N, 2))
     its = np.zeros(N, dtype=int)
     active = ~no_fins

@@ -23,6 +23,12 @@ updated at the step end with the command of the last stage).  Actuators start at
 trim deflections.  ``tests/test_montecarlo.py`` checks the batched runs against
 ``simulate_closed_loop`` on the same step.
 
+The position limits, rate limits and lags may differ per sample (uncertain ``actuators.*``
+parameters, :mod:`.spec`): :func:`run_batch` takes them as arrays over the samples, in place of
+the nominal values of :class:`NonlinearSpec`; which inputs are limited, rate-limited or lagged, and
+the step grid, stay those of the nominal run.  A drawn lag shorter than the RK4 step is an invalid
+sample (:meth:`NonlinearSpec.check_actuator_values`).
+
 Simplifications, stated: no sampling, noise or cavity memory; one secant, not an
 iterated root, for the kinks (``simulate_closed_loop`` iterates; it does not split at
 the position-limit kinks); the rate-limit switching of an actuator is not located.
@@ -53,6 +59,13 @@ NONLINEAR_COLUMNS = ("nl_diverged", "nl_t_end_s", "nl_max_dev_w", "nl_max_dev_q"
 #: 6 times (|lambda| h = 1.5) after 40 steps, with the same 4.9e-5 (the error is made in the initial
 #: transient) at 626 steps instead of 3,436.
 RK4_LAMBDA_DT = 0.25
+
+#: Default step grid of :class:`NonlinearSpec` (``[montecarlo] nonlinear_dt_growth``,
+#: ``nonlinear_dt_max_factor``, ``nonlinear_hold_steps``): hold the first step for 40 steps, then
+#: grow it by 5 % a step up to 6 times (measured by the benchmark, see :data:`RK4_LAMBDA_DT`).
+DT_GROWTH = 1.05
+DT_MAX_FACTOR = 6.0
+HOLD_STEPS = 40
 
 
 def rk4_dt(poles, t_end: float) -> float:
@@ -105,9 +118,9 @@ class NonlinearSpec:
     rate_limit: tuple = ()
     time_constant: tuple = ()
     locate_kinks: bool = True
-    dt_growth: float = 1.05
-    dt_max_factor: float = 6.0
-    hold_steps: int = 40
+    dt_growth: float = DT_GROWTH
+    dt_max_factor: float = DT_MAX_FACTOR
+    hold_steps: int = HOLD_STEPS
 
     def __post_init__(self):
         if not (math.isfinite(self.t_end) and self.t_end > 0):
@@ -133,6 +146,46 @@ class NonlinearSpec:
             if tau > 0 and self.steps_dt > tau:
                 raise ValueError(f"nonlinear dt = {self.steps_dt:g} s exceeds the actuator time constant {tau:g} s: "
                                  "the explicit RK4 step must be <= every actuator time_constant")
+
+    def nominal_actuators(self) -> tuple:
+        """The actuators of this run, one :class:`supercav.closedloop.Actuator` per input."""
+        from ..closedloop import Actuator
+
+        m = len(self.deflection_limit)
+        rate = self.rate_limit or (None,) * m
+        tau = self.time_constant or (0.0,) * m
+        return tuple(Actuator(deflection_limit=L, rate_limit=r, time_constant=t)
+                     for L, r, t in zip(self.deflection_limit, rate, tau))
+
+    def check_actuator_values(self, values: dict) -> None:
+        """Check the ``actuators.*`` values of one sample against this run; ``ValueError`` with the reason.
+
+        Only a value set in this run may vary (which inputs are limited, rate-limited or lagged is
+        the same for every sample), and a drawn lag must be at least the RK4 step :attr:`steps_dt`
+        (the explicit step is stable and accurate on the lag only then).  The physical checks
+        (limits > 0, lags >= 0) are :func:`supercav.montecarlo.spec.apply_actuators`.
+
+        Parameters
+        ----------
+        values : dict
+            ``{path: value}`` of one sample; the paths other than ``actuators.*`` are ignored.
+        """
+        from .spec import ACTUATOR_INPUTS, _actuator_target, is_actuator_path
+
+        m = len(self.deflection_limit)
+        nominal = {"deflection_limit": self.deflection_limit, "rate_limit": self.rate_limit or (None,) * m,
+                   "time_constant": self.time_constant or (0.0,) * m}
+        for path, v in values.items():
+            if not is_actuator_path(path):
+                continue
+            field, inputs = _actuator_target(path)
+            for j in inputs:
+                nom = nominal[field][j]
+                if nom is None or (field == "time_constant" and nom == 0.0):
+                    raise ValueError(f"{path}: the {field} of {ACTUATOR_INPUTS[j]} is unset in the nonlinear run")
+                if field == "time_constant" and not float(v) >= self.steps_dt:
+                    raise ValueError(f"{path} = {float(v):.4g} s is shorter than the RK4 step {self.steps_dt:.4g} s "
+                                     "of the nonlinear run")
 
     @property
     def steps_dt(self) -> float:
@@ -197,6 +250,7 @@ def _command(K, x, x_trim, u_trim):
 
 
 def _saturate(c, lim):
+    """``c`` clipped to ``[-L_j, L_j]`` column by column; ``L_j`` a number or an array (S,) per sample, None: unlimited."""
     u = c.copy()
     for j, L in enumerate(lim):
         if L is not None:
@@ -213,7 +267,61 @@ def _control(K, x, x_trim, u_trim, lim, want_sat: bool = False):
     return _saturate(c, lim), sat
 
 
-def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict:
+@dataclass(frozen=True)
+class _Acts:
+    """Per-sample actuator values of a (sub-)batch of S samples (every entry a row per sample).
+
+    ``lim``: per input None (unlimited) or the position limits (S,) [rad]; ``lim_arr`` (S, k): those of
+    the k limited inputs; ``tau_lag``, ``rate_lag`` (S, number of lagged inputs) [s, rad/s, inf:
+    unlimited]; ``rate_ramp`` (S, number of rate-limited inputs without a lag) [rad/s].
+    """
+
+    lim: tuple
+    lim_arr: np.ndarray
+    tau_lag: np.ndarray
+    rate_lag: np.ndarray
+    rate_ramp: np.ndarray
+
+    def take(self, idx) -> "_Acts":
+        return _Acts(tuple(None if L is None else L[idx] for L in self.lim), self.lim_arr[idx], self.tau_lag[idx],
+                     self.rate_lag[idx], self.rate_ramp[idx])
+
+
+def _actuator_columns(spec: NonlinearSpec, N: int, m: int, actuators) -> tuple:
+    """Per-input arrays (N,) of the position limits (None: unlimited), rate limits (inf: unlimited) and lags
+    (0: none): the spec's nominal values, replaced by the per-sample ``actuators`` overrides."""
+    lim = [None if L is None else np.full(N, float(L)) for L in spec.deflection_limit]
+    rate = [np.full(N, np.inf if r is None else float(r)) for r in (spec.rate_limit or (None,) * m)]
+    tau = [np.full(N, float(t)) for t in (spec.time_constant or (0.0,) * m)]
+    nominal = {"deflection_limit": spec.deflection_limit, "rate_limit": spec.rate_limit or (None,) * m,
+               "time_constant": spec.time_constant or (0.0,) * m}
+    target = {"deflection_limit": lim, "rate_limit": rate, "time_constant": tau}
+    for field, row in (actuators or {}).items():
+        if field not in target:
+            raise ValueError(f"run_batch: unknown actuator field {field!r}; fields are {', '.join(target)}")
+        if len(row) != m:
+            raise ValueError(f"run_batch: actuators[{field!r}] needs one entry per input ({m}), got {len(row)}")
+        for j, arr in enumerate(row):
+            if arr is None:
+                continue
+            arr = np.asarray(arr, dtype=float)
+            nom = nominal[field][j]
+            if nom is None or (field == "time_constant" and nom == 0.0):
+                raise ValueError(f"run_batch: the {field} of input {j} is unset in the nominal run: it cannot "
+                                 "vary per sample")
+            if arr.shape != (N,):
+                raise ValueError(f"run_batch: actuators[{field!r}][{j}] must have shape ({N},), got {arr.shape}")
+            if field == "time_constant":
+                if not np.all(arr >= spec.steps_dt):
+                    raise ValueError(f"run_batch: per-sample time constants of input {j} must be >= the RK4 step "
+                                     f"{spec.steps_dt:g} s")
+            elif not np.all(np.isfinite(arr) & (arr > 0)):
+                raise ValueError(f"run_batch: per-sample {field} of input {j} must be finite and > 0")
+            target[field][j] = arr
+    return lim, rate, tau
+
+
+def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec, actuators: dict | None = None) -> dict:
     """Integrate all samples of ``bm`` from ``x_trim + disturbance``; returns the :data:`NONLINEAR_COLUMNS`.
 
     Parameters
@@ -226,6 +334,13 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
     K : ndarray (2, n) or (N, 2, n)
         Gain over all states (one per sample for a gain schedule).
     spec : NonlinearSpec
+    actuators : dict, optional
+        Per-sample actuator values in place of the spec's: ``{field: [entry per input]}``, field
+        ``"deflection_limit"`` [rad], ``"rate_limit"`` [rad/s] or ``"time_constant"`` [s], each entry
+        None (the spec's value) or an array (N,) (:func:`supercav.montecarlo.spec.actuator_overrides`).
+        Only a value set in the spec may vary (which inputs are limited, rate-limited or lagged
+        is the same for every sample); limits > 0, lags >= :attr:`NonlinearSpec.steps_dt`.  Every
+        operation on them is row by row: a sample's result does not depend on the others of its batch.
 
     Notes
     -----
@@ -243,15 +358,18 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
         if name not in names:
             raise ValueError(f"nonlinear disturbance of unknown state {name!r}; states are {names}")
         x[:, names.index(name)] += val
-    lim = tuple(spec.deflection_limit)
-    limited = [j for j, L in enumerate(lim) if L is not None]
-    lim_arr = np.array([lim[j] for j in limited])
+    lim_c, rate_c, tau_c = _actuator_columns(spec, N, m, actuators)
+    limited = [j for j, L in enumerate(lim_c) if L is not None]
     planing = bm.comp.planing != "none"
-    rate = np.array([np.inf if r is None else r for r in (spec.rate_limit or (None,) * m)])
-    tau = np.array(spec.time_constant or (0.0,) * m, dtype=float)
-    lag = np.flatnonzero(tau > 0)
-    ramp = np.flatnonzero((tau == 0) & np.isfinite(rate))
-    tau_lag, rate_lag, rate_ramp = tau[lag], rate[lag], rate[ramp]
+    tau0 = np.array(spec.time_constant or (0.0,) * m, dtype=float)
+    rate0 = np.array([np.inf if r is None else r for r in (spec.rate_limit or (None,) * m)])
+    lag = np.flatnonzero(tau0 > 0)
+    ramp = np.flatnonzero((tau0 == 0) & np.isfinite(rate0))
+
+    def cols(arrs, idx):
+        return np.column_stack([arrs[j] for j in idx]) if len(idx) else np.zeros((N, 0))
+
+    A0 = _Acts(tuple(lim_c), cols(lim_c, limited), cols(tau_c, lag), cols(rate_c, lag), cols(rate_c, ramp))
     acts = lag.size > 0 or ramp.size > 0
     d = u_trim[:, lag].copy()  # lagged deflections (states)
     r = u_trim[:, ramp].copy()  # rate-limited deflections at the step start
@@ -273,7 +391,7 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
     steps = len(tn) - 1
     all_alive = True
 
-    def deflect(csat, ds, r0, t_in):
+    def deflect(csat, ds, r0, t_in, A):
         """Actual deflections at ``t_in`` [s] into the step (closedloop ``_Plant.deflection``)."""
         if not acts:
             return csat
@@ -281,44 +399,44 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
         if lag.size:
             u[:, lag] = ds
         if ramp.size:
-            lr = rate_ramp * t_in
+            lr = A.rate_ramp * t_in
             u[:, ramp] = r0 + np.minimum(np.maximum(csat[:, ramp] - r0, -lr), lr)
         return u
 
-    def dlag(csat, ds):
-        return np.minimum(np.maximum((csat[:, lag] - ds) / tau_lag, -rate_lag), rate_lag)
+    def dlag(csat, ds, A):
+        return np.minimum(np.maximum((csat[:, lag] - ds) / A.tau_lag, -A.rate_lag), A.rate_lag)
 
-    def f(sub, xs, ds, r0, t_in, xt, ut, Ka):
-        csat = _saturate(_command(Ka, xs, xt, ut), lim)
-        kx = kn.evaluate_b(sub, xs, deflect(csat, ds, r0, t_in))[0]
-        return kx, (dlag(csat, ds) if lag.size else None), csat
+    def f(sub, xs, ds, r0, t_in, xt, ut, Ka, A):
+        csat = _saturate(_command(Ka, xs, xt, ut), A.lim)
+        kx = kn.evaluate_b(sub, xs, deflect(csat, ds, r0, t_in, A))[0]
+        return kx, (dlag(csat, ds, A) if lag.size else None), csat
 
-    def step(sub, xa, da, ra, hh, xt, ut, Ka, c0):
+    def step(sub, xa, da, ra, hh, xt, ut, Ka, c0, A):
         """One RK4 step of length ``hh`` (scalar, or (S, 1) per sample) from the raw command ``c0``."""
-        c0s = _saturate(c0, lim)
-        k1 = kn.evaluate_b(sub, xa, deflect(c0s, da, ra, 0.0))[0]
+        c0s = _saturate(c0, A.lim)
+        k1 = kn.evaluate_b(sub, xa, deflect(c0s, da, ra, 0.0, A))[0]
         if lag.size:
-            j1 = dlag(c0s, da)
-            k2, j2, _ = f(sub, xa + 0.5 * hh * k1, da + 0.5 * hh * j1, ra, 0.5 * hh, xt, ut, Ka)
-            k3, j3, _ = f(sub, xa + 0.5 * hh * k2, da + 0.5 * hh * j2, ra, 0.5 * hh, xt, ut, Ka)
-            k4, j4, c4 = f(sub, xa + hh * k3, da + hh * j3, ra, hh, xt, ut, Ka)
+            j1 = dlag(c0s, da, A)
+            k2, j2, _ = f(sub, xa + 0.5 * hh * k1, da + 0.5 * hh * j1, ra, 0.5 * hh, xt, ut, Ka, A)
+            k3, j3, _ = f(sub, xa + 0.5 * hh * k2, da + 0.5 * hh * j2, ra, 0.5 * hh, xt, ut, Ka, A)
+            k4, j4, c4 = f(sub, xa + hh * k3, da + hh * j3, ra, hh, xt, ut, Ka, A)
             dn = da + (hh / 6.0) * (j1 + 2.0 * j2 + 2.0 * j3 + j4)
         else:
-            k2, _, _ = f(sub, xa + 0.5 * hh * k1, da, ra, 0.5 * hh, xt, ut, Ka)
-            k3, _, _ = f(sub, xa + 0.5 * hh * k2, da, ra, 0.5 * hh, xt, ut, Ka)
-            k4, _, c4 = f(sub, xa + hh * k3, da, ra, hh, xt, ut, Ka)
+            k2, _, _ = f(sub, xa + 0.5 * hh * k1, da, ra, 0.5 * hh, xt, ut, Ka, A)
+            k3, _, _ = f(sub, xa + 0.5 * hh * k2, da, ra, 0.5 * hh, xt, ut, Ka, A)
+            k4, _, c4 = f(sub, xa + hh * k3, da, ra, hh, xt, ut, Ka, A)
             dn = da
         xn = xa + (hh / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if ramp.size:
-            lr = rate_ramp * hh
+            lr = A.rate_ramp * hh
             rn = ra + np.minimum(np.maximum(c4[:, ramp] - ra, -lr), lr)
         else:
             rn = ra
         return xn, dn, rn
 
-    def kinks(sub, xs, c):
+    def kinks(sub, xs, c, A):
         """Kink functions (S, k): ``|c_j| - L_j`` of the limited inputs, the planing immersion."""
-        cols = [np.abs(c[:, j]) - L for j, L in zip(limited, lim_arr)]
+        cols = [np.abs(c[:, j]) - A.lim_arr[:, i] for i, j in enumerate(limited)]
         if planing:
             ub, w, q, _, _ = sub.unpack(xs)
             w_c = w + q * sub.x_ref - q * sub.x_c
@@ -329,20 +447,20 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
     for s in range(steps):
         h = tn[s + 1] - tn[s]
         if all_alive:
-            a, sub, xa, xt, ut, Ka = slice(None), bm, x, x_trim, u_trim, K  # views while none has stopped
+            a, sub, xa, xt, ut, Ka, Aa = slice(None), bm, x, x_trim, u_trim, K, A0  # views while none has stopped
             da, ra, c0 = d, r, craw
         else:
             a = np.flatnonzero(alive)
             if a.size == 0:
                 break
-            sub, xa, xt, ut = bm.take(a), x[a], x_trim[a], u_trim[a]
+            sub, xa, xt, ut, Aa = bm.take(a), x[a], x_trim[a], u_trim[a], A0.take(a)
             da, ra, c0 = d[a], r[a], craw[a]
             Ka = K[a] if K.ndim == 3 else K
-        xn, dn, rn = step(sub, xa, da, ra, h, xt, ut, Ka, c0)
+        xn, dn, rn = step(sub, xa, da, ra, h, xt, ut, Ka, c0, Aa)
         c1 = _command(Ka, xn, xt, ut)
-        g0 = kinks(sub, xa, c0) if spec.locate_kinks or planing else None
+        g0 = kinks(sub, xa, c0, Aa) if spec.locate_kinks or planing else None
         if g0 is not None and spec.locate_kinks:
-            g1 = kinks(sub, xn, c1)
+            g1 = kinks(sub, xn, c1, Aa)
             cross = (g0 > 0) != (g1 > 0)
             hit = np.flatnonzero(np.any(cross, axis=1) & np.all(np.isfinite(g1), axis=1))
             if hit.size:  # split at the earliest secant crossing
@@ -350,11 +468,11 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
                 with np.errstate(divide="ignore", invalid="ignore"):
                     th = np.where(cross[hit], g0h / (g0h - g1h), 1.0)
                 th = np.clip(np.min(th, axis=1), 0.0, 1.0)[:, None]
-                sh = sub.take(hit)
+                sh, Ah = sub.take(hit), Aa.take(hit)
                 xth, uth = xt[hit], ut[hit]
                 Kh = Ka[hit] if Ka.ndim == 3 else Ka
-                x1, d1, r1 = step(sh, xa[hit], da[hit], ra[hit], th * h, xth, uth, Kh, c0[hit])
-                x2, d2, r2 = step(sh, x1, d1, r1, (1.0 - th) * h, xth, uth, Kh, _command(Kh, x1, xth, uth))
+                x1, d1, r1 = step(sh, xa[hit], da[hit], ra[hit], th * h, xth, uth, Kh, c0[hit], Ah)
+                x2, d2, r2 = step(sh, x1, d1, r1, (1.0 - th) * h, xth, uth, Kh, _command(Kh, x1, xth, uth), Ah)
                 xn[hit], c1[hit] = x2, _command(Kh, x2, xth, uth)
                 if lag.size:
                     dn = dn.copy()
@@ -363,11 +481,12 @@ def run_batch(bm: kn.BatchModel, x_trim, u_trim, K, spec: NonlinearSpec) -> dict
                     rn[hit] = r2
         if planing:
             contact[a] += (g0[:, -1] > 0.0) * h
-        sat_any = np.any(np.abs(c0[:, limited]) > lim_arr, axis=1) if limited else np.zeros(len(xa), dtype=bool)
+        sat_any = (np.any(np.abs(c0[:, limited]) > Aa.lim_arr, axis=1) if limited
+                   else np.zeros(len(xa), dtype=bool))
         if acts:
-            c0s = _saturate(c0, lim)
+            c0s = _saturate(c0, Aa.lim)
             if lag.size:  # rate saturation of a lagged actuator at the step start (closedloop _Plant.saturated)
-                sat_any |= np.any(np.abs(c0s[:, lag] - da) > rate_lag * tau_lag, axis=1)
+                sat_any |= np.any(np.abs(c0s[:, lag] - da) > Aa.rate_lag * Aa.tau_lag, axis=1)
             if ramp.size:
                 e = np.abs(c0s[:, ramp] - ra)
                 sat_any |= np.any(e > 1e-12 * np.maximum(1.0, np.abs(c0s[:, ramp])), axis=1)
@@ -403,41 +522,59 @@ def solve_ivp_sample(problem, values: dict, *, method: str = "DOP853", rtol: flo
                      atol: float = 1e-12) -> dict | None:
     """Reference run of one sample with :func:`scipy.integrate.solve_ivp` (for tests and the benchmark).
 
-    The same closed loop, disturbance and position limits as :func:`run_batch`, the
-    scalar :meth:`supercav.eom.PitchModel.rhs`; no divergence stop.  Returns
-    ``{"nl_final_dev_w", "nl_final_dev_q", "nl_max_dev_w", "nl_max_dev_q" (on the nodes of run_batch), "nfev",
+    The same closed loop, disturbance, position limits and first-order lags (with their rate
+    limits) as :func:`run_batch`, the sample's own ``actuators.*`` values applied, the scalar
+    :meth:`supercav.eom.PitchModel.rhs` (a lagged deflection is a state of the same ODE:
+    ``d' = sat_r((sat(c) - d) / tau_a)``); no divergence stop.  A rate limit without a lag (the
+    ramp of :func:`run_batch`, defined step by step) is refused: compare with
+    :func:`supercav.closedloop.simulate_closed_loop`.  Returns ``{"nl_final_dev_w",
+    "nl_final_dev_q", "nl_max_dev_w", "nl_max_dev_q" (on the nodes of run_batch), "nfev",
     "success"}`` or None for an invalid sample.
     """
     from scipy.integrate import solve_ivp
 
     from ..eom import PitchModel
     from ..trim import trim
-    from .spec import apply_values
+    from .spec import apply_actuators, apply_values
 
     spec = problem.nonlinear
-    if spec.actuator_state:
-        raise ValueError("solve_ivp_sample models position limits only; with rate limits or lags compare "
-                         "with supercav.closedloop.simulate_closed_loop")
     try:
         v, op = apply_values(problem.vehicle, problem.op, values)
+        acts = apply_actuators(spec.nominal_actuators(), values)
+        spec.check_actuator_values(values)
         tp = trim(PitchModel(v, op))
     except (ValueError, TypeError):
         return None
+    ramp = [j for j, a in enumerate(acts) if a.rate_limit is not None and a.time_constant == 0.0]
+    if ramp:
+        raise ValueError("solve_ivp_sample models position limits and lags (with their rate limits); a rate limit "
+                         "without a lag is a ramp defined step by step: compare with "
+                         "supercav.closedloop.simulate_closed_loop")
     model = tp.model
     K = np.asarray(problem.controller.K, dtype=float)
     names = model.state_names
+    n = len(names)
     x0 = tp.x.copy()
     for name, val in spec.disturbance:
         x0[names.index(name)] += val
-    lo = np.array([-L if L is not None else -np.inf for L in spec.deflection_limit])
+    lo = np.array([-a.deflection_limit if a.deflection_limit is not None else -np.inf for a in acts])
+    lag = np.array([j for j, a in enumerate(acts) if a.time_constant > 0], dtype=int)
+    tau = np.array([acts[j].time_constant for j in lag])
+    rate = np.array([np.inf if acts[j].rate_limit is None else acts[j].rate_limit for j in lag])
 
-    def rhs(t, x):
+    def rhs(t, y):
+        x = y[:n]
         u = np.clip(tp.u - K @ (x - tp.x), lo, -lo)
-        return model.rhs(t, x, u)
+        if not lag.size:
+            return model.rhs(t, x, u)
+        dd = np.clip((u[lag] - y[n:]) / tau, -rate, rate)
+        u[lag] = y[n:]
+        return np.concatenate([model.rhs(t, x, u), dd])
 
+    y0 = np.concatenate([x0, tp.u[lag]]) if lag.size else x0
     grid = spec.nodes  # the nodes of run_batch
-    sol = solve_ivp(rhs, (0.0, spec.t_end), x0, method=method, rtol=rtol, atol=atol, t_eval=grid)
-    xf = sol.y[:, -1]
+    sol = solve_ivp(rhs, (0.0, spec.t_end), y0, method=method, rtol=rtol, atol=atol, t_eval=grid)
+    xf = sol.y[:n, -1]
     iw, iq = names.index("w"), names.index("q")
     return {"nl_final_dev_w": float(xf[iw] - tp.x[iw]), "nl_final_dev_q": float(xf[iq] - tp.x[iq]),
             "nl_max_dev_w": float(np.max(np.abs(sol.y[iw] - tp.x[iw]))),

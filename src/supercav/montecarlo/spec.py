@@ -10,6 +10,9 @@ removes before building the base configuration::
     step_samples = 2001               # time samples of the exact step response
     nonlinear_t_end = 1.0             # --nonlinear: simulated time [s]
     nonlinear_dt = 0.0005             # --nonlinear: first RK4 step [s] (default from the fastest pole)
+    nonlinear_dt_growth = 1.05        # --nonlinear: step growth after the hold (>= 1; 1 = equal steps)
+    nonlinear_dt_max_factor = 6.0     # --nonlinear: largest step / nonlinear_dt (>= 1)
+    nonlinear_hold_steps = 40         # --nonlinear: steps of nonlinear_dt before growing (integer >= 0)
     chunk_size = 1000                 # samples per chunk (memory bound, resume unit)
     analysis_states = ["w", "q"]      # closed-loop states judged (default: the feedback states)
 
@@ -49,11 +52,34 @@ Grid parameters are not random: their Cartesian product (in the order the tables
 appear, the last fastest) is enumerated cyclically by the sample index, sample
 ``i`` taking grid point ``i mod G``; the random parameters are drawn at every sample.
 
-Parameter paths: ``operating_point.{speed, sigma}``, ``cavitator.{radius, station,
-drag_coefficient}``, ``body.{radius, length}``, ``fins.{chord, span, distance,
-effectiveness}``, ``mass.{mass, pitch_inertia, cg_station}``, ``water.{density,
-gravity}`` and ``cavity.<coefficient>`` of the configured cavity model.  A path whose
-nominal value is unset (e.g. ``fins.chord`` of the benchmark fins) is an error.
+The three ``nonlinear_dt_*`` / ``nonlinear_hold_steps`` keys shape the step grid of the
+``--nonlinear`` runs (:attr:`supercav.montecarlo.nonlinear.NonlinearSpec.nodes`); they are ignored
+(equal steps of ``nonlinear_dt``) when some actuator has a lag or a rate limit.
+
+Parameter paths (SI units, angles in radians):
+
+* ``operating_point.{speed, sigma}``, ``cavitator.{radius, station, drag_coefficient}``,
+  ``body.{radius, length}``, ``fins.{chord, span, distance, effectiveness}``,
+  ``mass.{mass, pitch_inertia, cg_station}``, ``water.{density, gravity}`` and
+  ``cavity.<coefficient>`` of the configured cavity model: the fields of those dataclasses.
+* ``fins.area`` [m^2]: the planform area ``chord * span`` of one fin of the ``"paper"`` fin
+  model, varied at a fixed aspect ratio: a sample of area ``S`` has chord and span both scaled
+  by ``sqrt(S / S_nominal)`` (the wetted part, hence the fin force of eq. (6), then follows the
+  cavity of the sample).  It cannot vary together with ``fins.chord`` or ``fins.span``; the
+  ``"benchmark"`` fin model has no chord and span (vary ``fins.effectiveness``).
+* ``actuators.<input>.<field>`` with ``<input>`` in ``delta_c``, ``delta_f`` and ``<field>`` in
+  ``deflection_limit`` [rad], ``rate_limit`` [rad/s], ``time_constant`` [s] (the
+  ``[actuators]`` of the configuration, :class:`supercav.closedloop.Actuator`), and
+  ``actuators.<field>``: one draw for both inputs (their nominal values must be equal).  There is
+  no ``_deg`` variant: give the distribution in radians (``math.radians`` of the degrees).  These
+  act on the ``--nonlinear`` runs only: the linear analysis (trim, poles, step metrics) does not
+  depend on the actuators, but the drawn values are in the per-sample table, and a non-physical
+  draw (a limit <= 0, a time constant < 0; with ``--nonlinear`` also a time constant shorter
+  than the RK4 step, 0 included) makes the sample invalid, with the reason.
+
+A path whose nominal value is unset is an error: e.g. ``fins.chord`` of the benchmark fins, an
+actuator limit that the configuration leaves unlimited, or the ``time_constant`` of an actuator
+without a lag (0).
 """
 
 from __future__ import annotations
@@ -66,9 +92,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .nonlinear import DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS
+
 __all__ = ["Distribution", "UncertaintySpec", "MonteCarloSettings", "parse_uncertainty", "parse_settings",
-           "parameter_paths", "nominal_value", "apply_values", "split_config_text", "read_text",
-           "DISTRIBUTIONS"]
+           "parameter_paths", "nominal_value", "apply_values", "apply_actuators", "actuator_overrides",
+           "is_actuator_path", "split_config_text", "read_text", "DISTRIBUTIONS", "ACTUATOR_INPUTS",
+           "ACTUATOR_FIELDS"]
 
 DISTRIBUTIONS = ("normal", "truncnormal", "uniform", "lognormal", "grid")
 
@@ -85,12 +114,16 @@ _SECTIONS = {
     "operating_point": ("speed", "sigma"),
     "cavitator": ("radius", "station", "drag_coefficient"),
     "body": ("radius", "length"),
-    "fins": ("chord", "span", "distance", "effectiveness"),
+    "fins": ("chord", "span", "distance", "effectiveness", "area"),
     "mass": ("mass", "pitch_inertia", "cg_station"),
     "water": ("density", "gravity"),
 }
 _VEHICLE_FIELD = {"cavitator": "cavitator", "body": "body", "fins": "fins", "mass": "mass", "water": "water",
                   "cavity": "cavity"}
+
+#: Inputs of ``[actuators]`` (the order of ``supercav.eom.INPUT_NAMES``) and their uncertain fields, with units.
+ACTUATOR_INPUTS = ("delta_c", "delta_f")
+ACTUATOR_FIELDS = {"deflection_limit": "rad", "rate_limit": "rad/s", "time_constant": "s"}
 
 #: A truncated normal whose bounds both lie farther than this many standard deviations on
 #: one side of the mean has (numerically) no probability mass.
@@ -279,9 +312,20 @@ class MonteCarloSettings:
         Simulated time of the ``--nonlinear`` runs [s], > 0 (default 1 s).
     nonlinear_dt : float or None
         Their first Runge-Kutta step [s]; None: from the fastest nominal closed-loop pole
-        (:func:`supercav.montecarlo.nonlinear.rk4_dt`).  Without actuator lags or rate
+        (:func:`supercav.montecarlo.nonlinear.rk4_dt`) and every actuator lag (with an uncertain
+        ``time_constant``: the low end of its distribution, see
+        :func:`supercav.montecarlo.evaluate.make_problem`).  Without actuator lags or rate
         limits the step is held for the first steps and then grows geometrically up to a
         few times this value (``NonlinearSpec.nodes``), where the fast mode has decayed.
+    nonlinear_dt_growth : float
+        Ratio of each step to the last after the hold, >= 1 (default 1.05); 1: equal steps of
+        ``nonlinear_dt`` (``NonlinearSpec.dt_growth``).
+    nonlinear_dt_max_factor : float
+        Largest step over ``nonlinear_dt``, >= 1 (default 6; 1: equal steps; ``NonlinearSpec.dt_max_factor``).
+    nonlinear_hold_steps : int
+        Steps of ``nonlinear_dt`` before the growth, an integer >= 0 (default 40;
+        ``NonlinearSpec.hold_steps``).  The three step-grid settings are ignored (equal steps)
+        when some actuator has a lag or a rate limit.
     """
 
     step_input: str = "delta_c"
@@ -291,6 +335,9 @@ class MonteCarloSettings:
     analysis_states: tuple | None = None
     nonlinear_t_end: float = 1.0
     nonlinear_dt: float | None = None
+    nonlinear_dt_growth: float = DT_GROWTH
+    nonlinear_dt_max_factor: float = DT_MAX_FACTOR
+    nonlinear_hold_steps: int = HOLD_STEPS
 
     def __post_init__(self):
         for name in ("nonlinear_t_end", "nonlinear_dt"):
@@ -300,6 +347,16 @@ class MonteCarloSettings:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
                 raise ValueError(f"[montecarlo].{name} must be a number > 0 [s], got {v!r}")
             object.__setattr__(self, name, float(v))
+        for name, meaning in (("nonlinear_dt_growth", "1 = equal steps"),
+                              ("nonlinear_dt_max_factor", "largest step / nonlinear_dt")):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 1.0):
+                raise ValueError(f"[montecarlo].{name} must be a number >= 1 ({meaning}), got {v!r}")
+            object.__setattr__(self, name, float(v))
+        v = self.nonlinear_hold_steps
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"[montecarlo].nonlinear_hold_steps must be an integer >= 0 (steps of nonlinear_dt "
+                             f"before the growth), got {v!r}")
         for name in ("step_samples", "chunk_size"):
             v = getattr(self, name)
             lo = 10 if name == "step_samples" else 1
@@ -307,25 +364,77 @@ class MonteCarloSettings:
                 raise ValueError(f"[montecarlo].{name} must be an integer >= {lo}, got {v!r}")
 
 
-def parameter_paths(vehicle, op) -> tuple:
-    """All dotted paths that may vary for this vehicle (nominal value set and numeric)."""
+def parameter_paths(vehicle, op, actuators=()) -> tuple:
+    """All dotted paths that may vary for this vehicle (nominal value set and numeric).
+
+    ``actuators`` are the configuration's ``[actuators]`` (one :class:`~supercav.closedloop.Actuator`
+    per input, or empty); their set limits and lags add ``actuators.<input>.<field>`` paths.
+    """
     out = []
-    for sec, names in _SECTIONS.items():
-        for n in names:
-            path = f"{sec}.{n}"
-            try:
-                nominal_value(vehicle, op, path)
-            except ValueError:
-                continue
-            out.append(path)
+    candidates = [f"{sec}.{n}" for sec, names in _SECTIONS.items() for n in names]
+    candidates += [f"actuators.{i}.{f}" for i in ACTUATOR_INPUTS for f in ACTUATOR_FIELDS]
+    candidates += [f"actuators.{f}" for f in ACTUATOR_FIELDS]
+    for path in candidates:
+        try:
+            nominal_value(vehicle, op, path, actuators)
+        except ValueError:
+            continue
+        out.append(path)
     for f in dataclasses.fields(vehicle.cavity):
         out.append(f"cavity.{f.name}")
     return tuple(out)
 
 
-def nominal_value(vehicle, op, path: str) -> float:
-    """Nominal value [parameter unit] of a dotted parameter path."""
+def is_actuator_path(path: str) -> bool:
+    """True for the ``actuators.*`` paths (they act on the ``--nonlinear`` runs only)."""
+    return path.partition(".")[0] == "actuators"
+
+
+def _actuator_target(path: str) -> tuple:
+    """``(field, inputs)`` of an ``actuators.*`` path: the field name and the input indices it sets."""
+    parts = path.split(".")[1:]
+    fields = ", ".join(ACTUATOR_FIELDS)
+    if len(parts) == 1 and parts[0] in ACTUATOR_FIELDS:
+        return parts[0], tuple(range(len(ACTUATOR_INPUTS)))
+    if len(parts) == 2 and parts[0] in ACTUATOR_INPUTS and parts[1] in ACTUATOR_FIELDS:
+        return parts[1], (ACTUATOR_INPUTS.index(parts[0]),)
+    hint = ""
+    if parts and parts[-1].endswith("_deg") and parts[-1][:-4] in ACTUATOR_FIELDS:
+        hint = " (no _deg variant: give the distribution in radians)"
+    raise ValueError(f"unknown parameter {path!r}{hint}; actuator parameters are actuators.<field> (both inputs, "
+                     f"one draw) and actuators.<input>.<field>, input in {', '.join(ACTUATOR_INPUTS)}, "
+                     f"field in {fields}")
+
+
+def _actuator_nominal(actuators, path: str) -> float:
+    field, inputs = _actuator_target(path)
+    if not actuators:
+        raise ValueError(f"parameter {path!r} needs an [actuators] section with its nominal value "
+                         "(the configuration has none: ideal actuators)")
+    vals = []
+    for j in inputs:
+        v = getattr(actuators[j], field)
+        if v is None or (field == "time_constant" and v == 0.0):
+            what = "0 = no lag" if field == "time_constant" else "unlimited"
+            raise ValueError(f"parameter {path!r} is not used by this configuration: the nominal {field} of "
+                             f"{ACTUATOR_INPUTS[j]} is unset ({what}); set it in [actuators] to vary it")
+        vals.append(float(v))
+    if len(set(vals)) > 1:
+        per = " and ".join(f"actuators.{ACTUATOR_INPUTS[j]}.{field}" for j in inputs)
+        raise ValueError(f"parameter {path!r} draws one {field} for both inputs, but their nominal values differ "
+                         f"({', '.join(f'{v:g}' for v in vals)}); vary {per} instead")
+    return vals[0]
+
+
+def nominal_value(vehicle, op, path: str, actuators=()) -> float:
+    """Nominal value [parameter unit] of a dotted parameter path.
+
+    ``actuators``: the nominal ``[actuators]`` (a tuple of :class:`~supercav.closedloop.Actuator`,
+    one per input, or empty), needed by the ``actuators.*`` paths only.
+    """
     sec, _, name = path.partition(".")
+    if sec == "actuators":
+        return _actuator_nominal(actuators, path)
     if sec == "operating_point" and name in _SECTIONS[sec]:
         return float(getattr(op, name))
     if sec == "cavity":
@@ -335,8 +444,15 @@ def nominal_value(vehicle, op, path: str) -> float:
                              f"{', '.join('cavity.' + n for n in names)}")
         return float(getattr(vehicle.cavity, name))
     if sec not in _SECTIONS or name not in _SECTIONS[sec]:
-        allowed = [f"{s}.{n}" for s, ns in _SECTIONS.items() for n in ns] + ["cavity.<coefficient>"]
+        allowed = ([f"{s}.{n}" for s, ns in _SECTIONS.items() for n in ns] + ["cavity.<coefficient>"]
+                   + ["actuators.[<input>.]<field>"])
         raise ValueError(f"unknown parameter {path!r}; uncertain parameters are {', '.join(allowed)}")
+    if path == "fins.area":
+        if vehicle.components.fins != "paper" or vehicle.fins.chord is None or vehicle.fins.span is None:
+            raise ValueError("parameter 'fins.area' (the planform area chord * span) needs the 'paper' fin model "
+                             f"with a chord and a span; this vehicle has the {vehicle.components.fins!r} fin model "
+                             "without them (the benchmark fin force scales with fins.effectiveness: vary that)")
+        return float(vehicle.fins.chord * vehicle.fins.span)
     val = getattr(getattr(vehicle, _VEHICLE_FIELD[sec]), name)
     if val is None:
         raise ValueError(f"parameter {path!r} is not used by this vehicle (its nominal value is unset)")
@@ -346,12 +462,30 @@ def nominal_value(vehicle, op, path: str) -> float:
 def apply_values(vehicle, op, values: dict):
     """The perturbed ``(vehicle, op)``: ``dataclasses.replace`` of the named fields.
 
+    ``fins.area`` scales the chord and the span of the nominal ``vehicle`` by one factor
+    ``sqrt(area / (chord * span))`` (fixed aspect ratio).  The ``actuators.*`` paths are not part of
+    the vehicle and are ignored here (:func:`apply_actuators`).
+
     Raises the ``ValueError`` of the dataclass validation for non-physical values.
     """
     groups: dict = {}
     for path, v in values.items():
         sec, _, name = path.partition(".")
+        if sec == "actuators":
+            continue
         groups.setdefault(sec, {})[name] = float(v)
+    fins = groups.get("fins", {})
+    if "area" in fins:
+        area = fins.pop("area")
+        if "chord" in fins or "span" in fins:
+            raise ValueError("fins.area cannot vary together with fins.chord or fins.span")
+        c0, s0 = vehicle.fins.chord, vehicle.fins.span
+        if c0 is None or s0 is None:
+            raise ValueError("fins.area needs the fin chord and span of the 'paper' fin model")
+        if not (math.isfinite(area) and area > 0):
+            raise ValueError(f"fins.area must be > 0 [m^2], got {area!r}")
+        k = math.sqrt(area / (c0 * s0))
+        fins["chord"], fins["span"] = c0 * k, s0 * k
     if "operating_point" in groups:
         op = dataclasses.replace(op, **groups.pop("operating_point"))
     if groups:
@@ -359,6 +493,73 @@ def apply_values(vehicle, op, values: dict):
                  for sec, kw in groups.items()}
         vehicle = dataclasses.replace(vehicle, **parts)
     return vehicle, op
+
+
+def apply_actuators(actuators, values: dict) -> tuple:
+    """The perturbed actuators of one sample: the nominal ``actuators`` with the ``actuators.*`` values.
+
+    Parameters
+    ----------
+    actuators : tuple of Actuator
+        Nominal ``[actuators]``, one per input (empty: none; then no ``actuators.*`` path may vary).
+    values : dict
+        ``{path: value}`` of one sample; the paths other than ``actuators.*`` are ignored.
+
+    Returns
+    -------
+    tuple of Actuator
+
+    Raises
+    ------
+    ValueError
+        A drawn deflection or rate limit <= 0, a time constant < 0 (a non-physical sample), naming the path.
+    """
+    acts = list(actuators)
+    for path, v in values.items():
+        if not is_actuator_path(path):
+            continue
+        field, inputs = _actuator_target(path)
+        v = float(v)
+        unit = ACTUATOR_FIELDS[field]
+        if field == "time_constant" and not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{path} must be >= 0 [{unit}], got {v!r}")
+        if field != "time_constant" and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{path} must be > 0 [{unit}], got {v!r}")
+        if not acts:
+            raise ValueError(f"{path}: the configuration has no [actuators]")
+        for j in inputs:
+            acts[j] = dataclasses.replace(acts[j], **{field: v})
+    return tuple(acts)
+
+
+def actuator_overrides(values: dict) -> dict:
+    """Per-sample actuator arrays for :func:`supercav.montecarlo.nonlinear.run_batch`.
+
+    Parameters
+    ----------
+    values : dict
+        ``{path: ndarray (N,)}``; only the ``actuators.*`` paths are used.
+
+    Returns
+    -------
+    dict
+        ``{field: [array or None per input]}`` for the fields that vary (None: the nominal value).
+
+    Examples
+    --------
+    >>> ov = actuator_overrides({"actuators.deflection_limit": np.array([0.3, 0.4])})
+    >>> [a.tolist() for a in ov["deflection_limit"]]
+    [[0.3, 0.4], [0.3, 0.4]]
+    """
+    out: dict = {}
+    for path, v in values.items():
+        if not is_actuator_path(path):
+            continue
+        field, inputs = _actuator_target(path)
+        row = out.setdefault(field, [None] * len(ACTUATOR_INPUTS))
+        for j in inputs:
+            row[j] = np.asarray(v, dtype=float)
+    return out
 
 
 def _distribution(path: str, table, nominal: float) -> Distribution:
@@ -417,7 +618,7 @@ def _distribution(path: str, table, nominal: float) -> Distribution:
     return Distribution(path, kind, values=tuple(np.linspace(t["start"], t["stop"], num).tolist()))
 
 
-def parse_uncertainty(table, vehicle, op) -> UncertaintySpec:
+def parse_uncertainty(table, vehicle, op, actuators=()) -> UncertaintySpec:
     """Build an :class:`UncertaintySpec` from the ``[uncertainty]`` table of a configuration.
 
     Parameters
@@ -426,11 +627,15 @@ def parse_uncertainty(table, vehicle, op) -> UncertaintySpec:
         ``{path: {distribution = ..., ...}}`` as read by :mod:`tomllib`.
     vehicle, op : Vehicle, OperatingPoint
         The nominal model (supplies the default means/medians and checks the paths).
+    actuators : tuple of Actuator, optional
+        The nominal ``[actuators]`` (one per input), for the ``actuators.*`` paths.
 
     Raises
     ------
     ValueError
-        Unknown parameter names, unknown keys, negative spreads, impossible bounds.
+        Unknown parameter names, unknown keys, negative spreads, impossible bounds, unset
+        nominal values, a parameter set twice (``fins.area`` with ``fins.chord`` or ``fins.span``,
+        ``actuators.<field>`` with ``actuators.<input>.<field>``).
 
     Examples
     --------
@@ -461,8 +666,22 @@ def parse_uncertainty(table, vehicle, op) -> UncertaintySpec:
         if "." not in path:
             hint = " (quote the dotted name: [uncertainty.\"section.field\"])" if isinstance(sub, dict) else ""
             raise ValueError(f"unknown parameter {path!r} in [uncertainty]{hint}")
-        nominal = nominal_value(vehicle, op, path)
+        nominal = nominal_value(vehicle, op, path, actuators)
         dists.append(_distribution(path, sub, nominal))
+    paths = [d.path for d in dists]
+    if "fins.area" in paths and ("fins.chord" in paths or "fins.span" in paths):
+        raise ValueError("[uncertainty]: fins.area (chord and span scaled together) cannot vary together with "
+                         "fins.chord or fins.span")
+    seen: dict = {}
+    for path in paths:
+        if is_actuator_path(path):
+            field, inputs = _actuator_target(path)
+            for j in inputs:
+                key = (field, j)
+                if key in seen:
+                    raise ValueError(f"[uncertainty]: {path} and {seen[key]} both set the {field} of "
+                                     f"{ACTUATOR_INPUTS[j]}")
+                seen[key] = path
     return UncertaintySpec(tuple(dists), correlated, matrix)
 
 
