@@ -341,26 +341,33 @@ def dk_nonlinear():
     return load_problem_text(text, nonlinear=True)[1]
 
 
-def test_nonlinear_batched_matches_solve_ivp(dk_nonlinear):
+def _check_against_solve_ivp(prob, cols, vals, n, **ivp):
+    """Compare the batched nonlinear columns of ``n`` samples with the per-sample solve_ivp
+    reference: peak pitch-rate deviation to 1e-3 relative (room above the measured RK4
+    errors for other samples), final heave deviation to 1e-3 m/s (of the 1 m/s
+    disturbance); invalid samples must be invalid in both; at least 6 compared."""
     from supercav.montecarlo.nonlinear import solve_ivp_sample
 
-    prob = dk_nonlinear
-    n = 12
-    cols = evaluate_chunk(prob, 2, 0, n)
-    vals = sample_values(prob.uncertainty, 2, 0, n)
     checked = 0
     for i in range(n):
-        ref = solve_ivp_sample(prob, {p: vals[p][i] for p in prob.uncertainty.paths})
+        ref = solve_ivp_sample(prob, {p: vals[p][i] for p in prob.uncertainty.paths}, **ivp)
         if ref is None:
             assert not cols["valid"][i]
             continue
         checked += 1
-        # RK4 at |lambda| dt = 0.25 of the fastest pole, kinks located: measured 4.9e-5 relative on the
-        # peak pitch rate (benchmark, 100 runs of 1 s); 1e-3 leaves room for other samples
         assert cols["nl_max_dev_q"][i] == pytest.approx(ref["nl_max_dev_q"], rel=1e-3)
-        # the final deviation is small (settled); absolute: 1e-3 of the 1 m/s disturbance
         assert abs(cols["nl_final_dev_w"][i] - ref["nl_final_dev_w"]) < 1e-3
     assert checked >= 6
+
+
+def test_nonlinear_batched_matches_solve_ivp(dk_nonlinear):
+    prob = dk_nonlinear
+    n = 12
+    cols = evaluate_chunk(prob, 2, 0, n)
+    vals = sample_values(prob.uncertainty, 2, 0, n)
+    # RK4 at |lambda| dt = 0.25 of the fastest pole, kinks located: measured 4.9e-5 relative on the
+    # peak pitch rate (benchmark, 100 runs of 1 s)
+    _check_against_solve_ivp(prob, cols, vals, n)
     assert not cols["nl_diverged"][cols["valid"]].any()
 
 
@@ -808,8 +815,6 @@ def test_actuator_invalid_samples_are_recorded():
 
 
 def test_nonlinear_uncertain_actuators_match_solve_ivp():
-    from supercav.montecarlo.nonlinear import solve_ivp_sample
-
     unc = (_unc("actuators.deflection_limit", distribution="lognormal", log_std=0.3)
            + _unc("actuators.delta_c.time_constant", distribution="uniform", rel_half_width=0.5))
     prob = _load(_dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\ntime_constant = 0.002",
@@ -819,18 +824,9 @@ def test_nonlinear_uncertain_actuators_match_solve_ivp():
     vals = sample_values(prob.uncertainty, 2, 0, n)
     nominal = evaluate_chunk(_load(_dk_text(actuators="deflection_limit_deg = 20.0\n[actuators.delta_c]\n"
                                                       "time_constant = 0.002")), 2, 0, n)
-    checked = 0
-    for i in range(n):
-        ref = solve_ivp_sample(prob, {p: vals[p][i] for p in prob.uncertainty.paths}, rtol=1e-11, atol=1e-13)
-        if ref is None:
-            assert not cols["valid"][i]
-            continue
-        checked += 1
-        # as test_nonlinear_batched_matches_solve_ivp (RK4 at |lambda| dt = 0.25, kinks located; the lag's rate
-        # clip is a kink not located): measured 8e-5 relative on the peak pitch rate, 5e-8 m/s on the final dw
-        assert cols["nl_max_dev_q"][i] == pytest.approx(ref["nl_max_dev_q"], rel=1e-3)
-        assert abs(cols["nl_final_dev_w"][i] - ref["nl_final_dev_w"]) < 1e-3
-    assert checked >= 6
+    # as test_nonlinear_batched_matches_solve_ivp (RK4 at |lambda| dt = 0.25, kinks located; the lag's rate
+    # clip is a kink not located): measured 8e-5 relative on the peak pitch rate, 5e-8 m/s on the final dw
+    _check_against_solve_ivp(prob, cols, vals, n, rtol=1e-11, atol=1e-13)
     v = cols["valid"]
     assert (cols["nl_saturated_fraction"][v] > 0).any()  # the runs reach their (sampled) limits
     # the sampled limits and lags change the runs (the nominal actuators give other results)
