@@ -54,6 +54,43 @@ INPUT_NAMES = ("delta_c", "delta_f")
 _NO_PLANING = PlaningForce(0.0, 0.0, 0.0, -np.inf, False)
 
 
+def rigid_body_rates(p, g, m, iy, ub, w, q, theta, fx, fz_c, fz_f, fz_p):
+    """The equations of the module docstring, for floats or arrays over samples alike.
+
+    Parameters
+    ----------
+    p : PitchModel or supercav.montecarlo.kernels.BatchModel
+        Supplies the stations ``x_c, x_f, x_t, x_ref`` [m aft of the CG; numbers or
+        arrays], ``thrust`` [N], ``small_angle`` and ``dynamic_speed``.
+    g, m, iy : float or ndarray
+        Gravity [m/s^2], mass [kg], pitch inertia [kg m^2].
+    ub, w, q, theta : float or ndarray
+        Axial speed [m/s], reference-point heave velocity [m/s], pitch rate [rad/s],
+        pitch angle [rad].
+    fx : float or ndarray
+        Hydrodynamic body-x force [N] (without thrust).
+    fz_c, fz_f, fz_p : float or ndarray
+        Body-z forces of the cavitator (3), the fins (9) and the planing [N].
+
+    Returns
+    -------
+    fz, moment, udot, wdot, qdot, zdot
+        Total body-z force (12) [N], pitching moment (10)-(11) [N m] and the rates
+        (``udot`` is that of the dynamic-speed model: the constant-speed one ignores it).
+    """
+    fz = fz_c + fz_f + fz_p                                   # eq. (12): (3) + (9) + planing
+    moment = -p.x_c * fz_c - p.x_f * fz_f - p.x_t * fz_p     # eqs. (10) + (11) + planing
+    if p.small_angle:
+        gx, gz, zdot = g * theta, g, w - ub * theta
+    else:
+        st, ct = np.sin(theta), np.cos(theta)
+        gx, gz, zdot = g * st, g * ct, -ub * st + w * ct
+    qdot = moment / iy
+    wdot = fz / m + q * ub + gz - p.x_ref * qdot
+    udot = (fx + p.thrust) / m - q * (w + q * p.x_ref) - gx if p.dynamic_speed else 0.0 * ub
+    return fz, moment, udot, wdot, qdot, zdot
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """State derivative and the forces behind it.
@@ -259,17 +296,9 @@ class PitchModel:
         w_cg = w + q * self.x_ref
         cav, fin, pl, d = self._forces(ub, w_cg, q, u, x_delayed, x)
         fx = cav.fx + fin.fx
-        fz = cav.fz + fin.fz + pl.fz  # eq. (12): (3) + (9) + planing
-        moment = -self.x_c * cav.fz - self.x_f * fin.fz - self.x_t * pl.fz  # eqs. (10) + (11) + planing
-        if self.small_angle:
-            gx, gz, zdot = g * theta, g, w - ub * theta
-        else:
-            st, ct = np.sin(theta), np.cos(theta)
-            gx, gz, zdot = g * st, g * ct, -ub * st + w * ct
-        qdot = moment / iy
-        wdot = fz / m + q * ub + gz - self.x_ref * qdot
+        fz, moment, udot, wdot, qdot, zdot = rigid_body_rates(self, g, m, iy, ub, w, q, theta, fx, cav.fz,
+                                                              fin.fz, pl.fz)
         if self.dynamic_speed:
-            udot = (fx + self.thrust) / m - q * w_cg - gx
             xdot = np.array([udot, wdot, qdot, q, zdot])
         else:
             xdot = np.array([zdot, q, wdot, qdot])

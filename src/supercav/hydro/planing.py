@@ -25,7 +25,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["PlaningForce", "planing_force"]
+import numpy as np
+
+__all__ = ["PlaningForce", "planing_force", "immersion", "contact_force"]
 
 
 @dataclass(frozen=True)
@@ -75,18 +77,36 @@ def planing_force(d: float, speed: float, body_radius: float, cavity_radius: flo
     >>> f.fz, f.contact
     (0.0, False)
     """
-    rp = (cavity_radius - body_radius) / body_radius
-    h = abs(d) / body_radius - rp
+    rp, h = immersion(d, body_radius, cavity_radius)
     if h <= 0.0:
         return PlaningForce(0.0, 0.0, 0.0, h, False)
+    fz, dfz_dd, dfz_dv = contact_force(h, rp, d, speed, body_radius, transom_distance, density)
+    return PlaningForce(float(fz), float(dfz_dd), float(dfz_dv), float(h), True)
+
+
+def immersion(d, body_radius, cavity_radius):
+    """``(R', h')`` of the module docstring for offsets ``d`` [m] (floats or arrays)."""
+    rp = (cavity_radius - body_radius) / body_radius
+    return rp, abs(d) / body_radius - rp
+
+
+def contact_force(h, rp, d, speed, body_radius, transom_distance, density, partials: bool = True):
+    """``F_p`` and its partials ``dF_p/dd`` [N/m], ``dF_p/dV`` [N s/m] at an immersion ``h' > 0``.
+
+    The one implementation of the formula of the module docstring, for floats or arrays over
+    samples alike (:func:`planing_force` and the batched kernels of :mod:`supercav.montecarlo`);
+    with ``partials=False`` the partials are None.
+    """
     k = density * math.pi * body_radius**2
     g1 = 1.0 - (rp / (h + rp)) ** 2
     g2 = (1.0 + h) / (1.0 + 2.0 * h)
     f = g1 * g2
-    df_dh = 2.0 * rp**2 / (h + rp) ** 3 * g2 - g1 / (1.0 + 2.0 * h) ** 2
     alpha = d / transom_distance
     fz = -k * speed**2 * f * alpha
-    dh_dd = math.copysign(1.0, d) / body_radius
+    if not partials:
+        return fz, None, None
+    df_dh = 2.0 * rp**2 / (h + rp) ** 3 * g2 - g1 / (1.0 + 2.0 * h) ** 2
+    dh_dd = np.copysign(1.0, d) / body_radius
     dfz_dd = -k * speed**2 * (f / transom_distance + alpha * df_dh * dh_dd)
     dfz_dv = -2.0 * k * speed * f * alpha
-    return PlaningForce(float(fz), float(dfz_dd), float(dfz_dv), float(h), True)
+    return fz, dfz_dd, dfz_dv

@@ -22,11 +22,12 @@ composition (:class:`~supercav.vehicle.Components`) and one pair of readings.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..eom import rigid_body_rates
+from ..hydro.planing import contact_force, immersion
 from ..trim import MAX_TRIM_DEFLECTION
 
 __all__ = ["BatchModel", "surface_force_b", "linear_surface_force_b", "planing_force_b", "evaluate_b",
@@ -181,27 +182,18 @@ def linear_surface_force_b(u_l, w_l, delta, area, coefficient, density, s=1, par
 
 
 def planing_force_b(d, speed, body_radius, cavity_radius, transom_distance, density, partials: bool = True):
-    """Batched :func:`supercav.hydro.planing.planing_force`: ``(fz, dfz_dd, dfz_dv, immersion, contact)``."""
-    rp = (cavity_radius - body_radius) / body_radius
-    h = np.abs(d) / body_radius - rp
+    """Batched :func:`supercav.hydro.planing.planing_force`: ``(fz, dfz_dd, dfz_dv, immersion, contact)``
+    (the same formula, :func:`supercav.hydro.planing.contact_force`, zeroed off contact)."""
+    rp, h = immersion(d, body_radius, cavity_radius)
     contact = h > 0.0
     if not contact.any():  # the common case: no sample planes, no force, no partials
         zero = np.zeros(np.shape(h))
         return zero, (None if not partials else zero), (None if not partials else zero), h, contact
     hs = np.where(contact, h, 1.0)  # a safe value off contact (the force is zeroed there)
-    k = density * math.pi * body_radius**2
-    g1 = 1.0 - (rp / (hs + rp)) ** 2
-    g2 = (1.0 + hs) / (1.0 + 2.0 * hs)
-    f = g1 * g2
-    df_dh = 2.0 * rp**2 / (hs + rp) ** 3 * g2 - g1 / (1.0 + 2.0 * hs) ** 2
-    alpha = d / transom_distance
-    fz = -k * speed**2 * f * alpha
+    fz, dfz_dd, dfz_dv = contact_force(hs, rp, d, speed, body_radius, transom_distance, density, partials)
     zero = np.zeros_like(fz)
     if not partials:
         return np.where(contact, fz, zero), None, None, h, contact
-    dh_dd = np.copysign(1.0, d) / body_radius
-    dfz_dd = -k * speed**2 * (f / transom_distance + alpha * df_dh * dh_dd)
-    dfz_dv = -2.0 * k * speed * f * alpha
     return (np.where(contact, fz, zero), np.where(contact, dfz_dd, zero), np.where(contact, dfz_dv, zero), h,
             contact)
 
@@ -234,17 +226,8 @@ def evaluate_b(bm: BatchModel, x, u):
     w_cg = w + q * bm.x_ref
     cav, fin, pl, _ = _forces(bm, ub, w_cg, q, u, partials=False)
     fx = cav[0] + fin[0]
-    fz = cav[1] + fin[1] + pl[0]
-    moment = -bm.x_c * cav[1] - bm.x_f * fin[1] - bm.x_t * pl[0]
-    if bm.small_angle:
-        gx, gz, zdot = g * theta, g, w - ub * theta
-    else:
-        st, ct = np.sin(theta), np.cos(theta)
-        gx, gz, zdot = g * st, g * ct, -ub * st + w * ct
-    qdot = moment / iy
-    wdot = fz / m + q * ub + gz - bm.x_ref * qdot
+    fz, moment, udot, wdot, qdot, zdot = rigid_body_rates(bm, g, m, iy, ub, w, q, theta, fx, cav[1], fin[1], pl[0])
     if bm.dynamic_speed:
-        udot = (fx + bm.thrust) / m - q * w_cg - gx
         xdot = np.stack([udot, wdot, qdot, q, zdot], axis=-1)
     else:
         xdot = np.stack([zdot, q, wdot, qdot], axis=-1)
