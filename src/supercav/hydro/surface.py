@@ -52,7 +52,7 @@ import numpy as np
 
 from .._validate import sign
 
-__all__ = ["SurfaceReading", "SurfaceForce", "surface_force", "linear_surface_force"]
+__all__ = ["SurfaceReading", "SurfaceForce", "surface_force", "surface_terms", "linear_surface_force"]
 
 
 @dataclass(frozen=True)
@@ -184,11 +184,35 @@ def surface_force(
     >>> round(f.fx, 6), round(f.fz, 12)
     (-4100.0, -0.0)
     """
+    k, gx, gz, cl, cd, alpha, eps, dfx, dfz = surface_terms(u_l, w_l, delta, area, coefficient, density, reading)
+    return SurfaceForce(
+        fx=float(k * gx),
+        fz=float(k * gz),
+        dfx=np.array(dfx),
+        dfz=np.array(dfz),
+        lift=float(k * cl),
+        drag=float(k * cd),
+        alpha=float(alpha),
+        incidence=float(eps),
+    )
+
+
+def surface_terms(u_l, w_l, delta, area, coefficient, density, reading: SurfaceReading, partials: bool = True):
+    """The formulas of :func:`surface_force`, for floats or arrays over samples alike.
+
+    The one implementation, shared by :func:`surface_force` and the batched kernels of
+    :mod:`supercav.montecarlo`.  Returns ``k, gx, gz, cl, cd, alpha, eps, dfx, dfz``: the
+    force is ``(k gx, k gz)`` [N], lift and drag ``k cl``, ``k cd`` [N], ``alpha`` the
+    local flow angle and ``eps`` the incidence [rad]; ``dfx``, ``dfz`` the tuples of the
+    partials with respect to ``(u_l, w_l, delta)`` [N s/m, N s/m, N/rad] (None with
+    ``partials=False``).
+    """
     sL, sD, sd = reading.lift_sign, reading.drag_sign, reading.deflection_sign
+    ki, kr = reading.incidence_factor, reading.resolution_factor
     v2 = u_l * u_l + w_l * w_l
     alpha = np.arctan2(w_l, u_l)
-    eps = alpha + reading.incidence_factor * sd * delta
-    phi = alpha - reading.resolution_factor * sd * delta
+    eps = alpha + ki * sd * delta
+    phi = alpha - kr * sd * delta
     qd = 0.5 * density * v2
     k = qd * area * coefficient
     se, ce = np.sin(eps), np.cos(eps)
@@ -196,30 +220,22 @@ def surface_force(
     cl, cd = se * ce, ce * ce  # eq. (1) / (7)-(8), per unit C
     gx = sL * cl * sp - sD * cd * cp
     gz = -sL * cl * cp - sD * cd * sp
+    if not partials:
+        return k, gx, gz, cl, cd, alpha, eps, None, None
     # d/d(epsilon) and d/d(phi) of (gx, gz)
     c2, s2 = np.cos(2 * eps), np.sin(2 * eps)
     gx_e = sL * c2 * sp + sD * s2 * cp
     gz_e = -sL * c2 * cp + sD * s2 * sp
     gx_p, gz_p = -gz, gx
     # partials of alpha and of the dynamic pressure w.r.t. (u_l, w_l)
-    da = np.array([-w_l / v2, u_l / v2])
-    dk = density * area * coefficient * np.array([u_l, w_l])
-    dfx = np.empty(3)
-    dfz = np.empty(3)
-    dfx[:2] = dk * gx + k * (gx_e + gx_p) * da
-    dfz[:2] = dk * gz + k * (gz_e + gz_p) * da
-    dfx[2] = k * sd * (reading.incidence_factor * gx_e - reading.resolution_factor * gx_p)
-    dfz[2] = k * sd * (reading.incidence_factor * gz_e - reading.resolution_factor * gz_p)
-    return SurfaceForce(
-        fx=float(k * gx),
-        fz=float(k * gz),
-        dfx=dfx,
-        dfz=dfz,
-        lift=float(k * cl),
-        drag=float(k * cd),
-        alpha=float(alpha),
-        incidence=float(eps),
-    )
+    da0, da1 = -w_l / v2, u_l / v2
+    c = density * area * coefficient
+    dk0, dk1 = c * u_l, c * w_l
+    dfx = (dk0 * gx + k * (gx_e + gx_p) * da0, dk1 * gx + k * (gx_e + gx_p) * da1,
+           k * sd * (ki * gx_e - kr * gx_p))
+    dfz = (dk0 * gz + k * (gz_e + gz_p) * da0, dk1 * gz + k * (gz_e + gz_p) * da1,
+           k * sd * (ki * gz_e - kr * gz_p))
+    return k, gx, gz, cl, cd, alpha, eps, dfx, dfz
 
 
 def linear_surface_force(u_l: float, w_l: float, delta: float, area: float, coefficient: float, density: float,

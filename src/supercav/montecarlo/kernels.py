@@ -28,6 +28,7 @@ import numpy as np
 
 from ..eom import rigid_body_rates
 from ..hydro.planing import contact_force, immersion
+from ..hydro.surface import surface_terms
 from ..trim import MAX_TRIM_DEFLECTION
 
 __all__ = ["BatchModel", "surface_force_b", "linear_surface_force_b", "planing_force_b", "evaluate_b",
@@ -136,37 +137,15 @@ class BatchModel:
 # -- forces --------------------------------------------------------------------------------------
 
 def surface_force_b(u_l, w_l, delta, area, coefficient, density, reading, partials: bool = True):
-    """Batched :func:`supercav.hydro.surface.surface_force`: ``(fx, fz, dfx (N,3), dfz (N,3))`` [N, N s/m, N/rad].
+    """Batched :func:`supercav.hydro.surface.surface_force`: ``(fx, fz, dfx (N,3), dfz (N,3))`` [N, N s/m, N/rad]
+    (the same formulas, :func:`supercav.hydro.surface.surface_terms`).
 
     With ``partials=False`` the derivatives are skipped (``None``): the right-hand side needs none.
     """
-    sL, sD, sd = reading.lift_sign, reading.drag_sign, reading.deflection_sign
-    ki, kr = reading.incidence_factor, reading.resolution_factor
-    v2 = u_l * u_l + w_l * w_l
-    alpha = np.arctan2(w_l, u_l)
-    eps = alpha + ki * sd * delta
-    phi = alpha - kr * sd * delta
-    qd = 0.5 * density * v2
-    k = qd * area * coefficient
-    se, ce = np.sin(eps), np.cos(eps)
-    sp, cp = np.sin(phi), np.cos(phi)
-    cl, cd = se * ce, ce * ce
-    gx = sL * cl * sp - sD * cd * cp
-    gz = -sL * cl * cp - sD * cd * sp
+    k, gx, gz, _, _, _, _, dfx, dfz = surface_terms(u_l, w_l, delta, area, coefficient, density, reading, partials)
     if not partials:
         return k * gx, k * gz, None, None
-    c2, s2 = np.cos(2 * eps), np.sin(2 * eps)
-    gx_e = sL * c2 * sp + sD * s2 * cp
-    gz_e = -sL * c2 * cp + sD * s2 * sp
-    gx_p, gz_p = -gz, gx
-    da0, da1 = -w_l / v2, u_l / v2
-    c = density * area * coefficient
-    dk0, dk1 = c * u_l, c * w_l
-    dfx = np.stack([dk0 * gx + k * (gx_e + gx_p) * da0, dk1 * gx + k * (gx_e + gx_p) * da1,
-                    k * sd * (ki * gx_e - kr * gx_p)], axis=-1)
-    dfz = np.stack([dk0 * gz + k * (gz_e + gz_p) * da0, dk1 * gz + k * (gz_e + gz_p) * da1,
-                    k * sd * (ki * gz_e - kr * gz_p)], axis=-1)
-    return k * gx, k * gz, dfx, dfz
+    return k * gx, k * gz, np.stack(dfx, axis=-1), np.stack(dfz, axis=-1)
 
 
 def linear_surface_force_b(u_l, w_l, delta, area, coefficient, density, s=1, partials: bool = True):
