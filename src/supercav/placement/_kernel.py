@@ -165,50 +165,57 @@ def _sm(W, X, j, v):
 def knv_sweeps(Sr, Sp, cr, cp, maxiter, rtol, rule="frob"):
     """Stage 2.  ``rule="frob"``: minimise ``||X^-1||_F`` per column; ``"det"``: maximise
     ``|det X|`` per column (KNV method 0, the measure of scipy's KNV0/YT).
+    Each sweep works on the systems still running only (row by row, so a system's
+    result does not depend on the others of its batch).
     Returns ``cr, cp, sweeps (N,), converged (N,)``."""
     nr, nc = Sr.shape[1], Sp.shape[1]
-    X = build_X(Sr, Sp, cr, cp)
-    N = X.shape[0]
-    W = np.linalg.inv(X)
+    N = Sr.shape[0]
+
     def measure(X, W):
         if rule == "det":
             return -np.linalg.slogdet(X)[1]
         return np.sum(np.abs(W) ** 2, axis=(1, 2))
 
-    f = measure(X, W)
-    kap = kappa_gram(build_Xr(Sr, Sp, cr, cp))
-    active = np.ones(N, dtype=bool)
-    sweeps = np.zeros(N, dtype=int)
     cr, cp = cr.copy(), cp.copy()
+    sweeps = np.zeros(N, dtype=int)
+    conv = np.zeros(N, dtype=bool)
+    act = np.arange(N)
+    S_r, S_p, c_r, c_p = Sr, Sp, cr.copy(), cp.copy()     # working copies of the running systems
+    X = build_X(S_r, S_p, c_r, c_p)
+    W = np.linalg.inv(X)
+    f = measure(X, W)
+    kap = kappa_gram(build_Xr(S_r, S_p, c_r, c_p))
     for _ in range(maxiter):
-        if not active.any():
+        if act.size == 0:
             break
-        a3 = active[:, None, None]
         for j in range(nr):
-            c, v = _column_update(W, Sr[:, j], j, real=True, rule=rule)
-            W2, X2, _ = _sm(W, X, j, v)
-            W, X = np.where(a3, W2, W), np.where(a3, X2, X)
-            cr[:, j] = np.where(active[:, None], c, cr[:, j])
+            c_r[:, j], v = _column_update(W, S_r[:, j], j, real=True, rule=rule)
+            W, X, _ = _sm(W, X, j, v)
         for l in range(nc):
             k = nr + 2 * l
-            c, v = _column_update(W, Sp[:, l], k, real=False, rule=rule)
+            c, v = _column_update(W, S_p[:, l], k, real=False, rule=rule)
             W2, X2, d1 = _sm(W, X, k, v)
             W2, X2, d2 = _sm(W2, X2, k + 1, v.conj())
             if rule == "det":   # |det X2| > |det X| by the determinant lemma
-                ok = active & (np.abs(d1 * d2) > 1.0)
+                ok = np.abs(d1 * d2) > 1.0
             else:
-                ok = active & (np.sum(np.abs(W2) ** 2, axis=(1, 2)) < np.sum(np.abs(W) ** 2, axis=(1, 2)))
+                ok = np.sum(np.abs(W2) ** 2, axis=(1, 2)) < np.sum(np.abs(W) ** 2, axis=(1, 2))
             W, X = np.where(ok[:, None, None], W2, W), np.where(ok[:, None, None], X2, X)
-            cp[:, l] = np.where(ok[:, None], c, cp[:, l])
-        X = build_X(Sr, Sp, cr, cp)
+            c_p[:, l] = np.where(ok[:, None], c, c_p[:, l])
+        X = build_X(S_r, S_p, c_r, c_p)
         W = np.linalg.inv(X)
         f_new = measure(X, W)
-        k_new = kappa_gram(build_Xr(Sr, Sp, cr, cp))
-        sweeps += active
+        k_new = kappa_gram(build_Xr(S_r, S_p, c_r, c_p))
+        sweeps[act] += 1
         done = (np.abs(f - f_new) <= rtol * np.abs(f_new)) & (np.abs(kap - k_new) <= rtol * k_new)
-        f, kap = np.where(active, f_new, f), np.where(active, k_new, kap)
-        active &= ~done
-    return cr, cp, sweeps, ~active
+        f, kap = f_new, k_new
+        cr[act], cp[act] = c_r, c_p
+        if done.any():
+            conv[act[done]] = True
+            keep = ~done
+            act, S_r, S_p, c_r, c_p, X, W, f, kap = act[keep], S_r[keep], S_p[keep], c_r[keep], c_p[keep], \
+                X[keep], W[keep], f[keep], kap[keep]
+    return cr, cp, sweeps, conv
 
 
 def det_sweeps(Sr, Sp, cr, cp, maxiter, rtol):
