@@ -207,21 +207,25 @@ def batch_bench(quick):
         re = -rng.uniform(0.5, 5, (N, n - 2))
         pr = -rng.uniform(0.5, 5, (N, 1)) + 1j * rng.uniform(0.2, 3, (N, 1))
         P = np.concatenate([re, pr, pr.conj()], 1)
-        for kw, tag in (({}, ""), ({"starts": 3}, " (starts=3)")) if n == 4 else (({}, ""),):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t = time.perf_counter()
+            sp = [ss.place_poles(A[k], B[k], P[k]) for k in range(N)]
+            ts = time.perf_counter() - t      # the loop only, once per system set; figures below, untimed
+            errs, ks = [], []
+            for k, r in enumerate(sp):
+                c, _, e, _, _ = figures(A[k], B[k], P[k], r.gain_matrix, r.X)
+                errs.append(e)
+                ks.append(c)
+        variants = ((({}, ""), ({"starts": 3}, " (starts=3)"), ({"maxiter": 1}, " (maxiter=1)"),
+                     ({"maxiter": 3}, " (maxiter=3)")) if n == 4 else (({}, ""),))
+        for kw, tag in variants:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 place_batch(A[:50], B[:50], P[:50], **kw)   # warm-up (imports, first calls)
                 t = time.perf_counter()
                 res = place_batch(A, B, P, **kw)
                 tb = time.perf_counter() - t
-                t = time.perf_counter()
-                sp = [ss.place_poles(A[k], B[k], P[k]) for k in range(N)]
-                ts = time.perf_counter() - t      # the loop only; figures below, untimed
-                errs, ks = [], []
-                for k, r in enumerate(sp):
-                    c, _, e, _, _ = figures(A[k], B[k], P[k], r.gain_matrix, r.X)
-                    errs.append(e)
-                    ks.append(c)
             print(f"| {label}{tag} | {tb:.3f} | {ts:.2f} | {ts / tb:.1f} | {res.pole_error.max():.1e} | "
                   f"{max(errs):.1e} | {np.sum(res.pole_error > 1e-12)} / {np.sum(np.array(errs) > 1e-12)} | "
                   f"{np.median(res.cond_X / np.array(ks)):.3f} | "
