@@ -60,7 +60,7 @@ def rigid_body_rates(p, g, m, iy, ub, w, q, theta, fx, fz_c, fz_f, fz_p):
     Parameters
     ----------
     p : PitchModel or supercav.montecarlo.kernels.BatchModel
-        Supplies the stations ``x_c, x_f, x_t, x_ref`` [m aft of the CG; numbers or
+        Supplies the stations ``x_c, x_f, x_t, x_ref`` [m, body x from the CG, positive forward; numbers or
         arrays], ``thrust`` [N], ``small_angle`` and ``dynamic_speed``.
     g, m, iy : float or ndarray
         Gravity [m/s^2], mass [kg], pitch inertia [kg m^2].

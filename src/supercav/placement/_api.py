@@ -129,9 +129,13 @@ class Placement:
     eig_cond: np.ndarray = field(default_factory=lambda: np.zeros(0))
     departure_rel: float = float("nan")
 
+    def closed_loop(self, A, B) -> np.ndarray:
+        """``A - B K`` (``B`` of shape (n, m) or (n,))."""
+        return np.asarray(A, float) - np.atleast_2d(np.asarray(B, float).T).T @ self.K
+
     def robustness(self, A, B) -> Robustness:
         """:func:`robustness` of ``A - B K``, including the stability radius."""
-        return robustness(np.asarray(A, float) - np.atleast_2d(np.asarray(B, float).T).T @ self.K)
+        return robustness(self.closed_loop(A, B))
 
     def backward_error(self, A, B) -> float:
         """Pole backward error ``max_i sigma_min(A_cl - p_i I) / ||A_cl||_2``, ``A_cl = A - B K``.
@@ -142,7 +146,7 @@ class Placement:
         ``eps c_i ||A_cl||_2 / |p_i|`` for eigenvalue condition number ``c_i``, it
         reaches the unit roundoff for a gain placed to working precision.
         """
-        Acl = np.asarray(A, float) - np.atleast_2d(np.asarray(B, float).T).T @ self.K
+        Acl = self.closed_loop(A, B)
         nrm = max(float(np.linalg.norm(Acl, 2)), np.finfo(float).tiny)
         eye = np.eye(Acl.shape[0])
         return max(float(np.linalg.svd(Acl - z * eye, compute_uv=False)[-1]) for z in self.requested) / nrm
@@ -518,8 +522,8 @@ def _place_keep(A, B, poles, modes, T, kc, opts):
     # (Acl_c - mu I) y = -A12 v, since the closed loop is [[Acl_c, A12], [0, Au]] in [Qc, Qu]
     Au, A12 = Qu.T @ A @ Qu, Qc.T @ A @ Qu
     mu, V = np.linalg.eig(Au)
-    mu_m = match(mu[None], modes[None])[0]
-    V = V[:, [int(np.argmin(np.abs(mu - z))) for z in mu_m]]
+    idx = kn.match_index(mu[None], modes[None])[0]
+    mu_m, V = mu[idx], V[:, idx]
     Aclc = Qc.T @ Acl @ Qc
     Xk = np.empty((n, modes.size), dtype=complex)
     for j, z in enumerate(mu_m):
