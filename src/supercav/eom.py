@@ -312,17 +312,20 @@ class PitchModel:
         w_c = w_cg - q * self.x_c  # eq. (27), y_c = z_c = 0, before the rotation by the deflection
         w_f = w_cg - q * self.x_f
         out = []
-        for paper, w_l, delta, area, reading in (
-                (comp.cavitator == "paper", w_c, u[..., 0], self.cavitator_area, v.cavitator_reading),
-                (comp.fins == "paper", w_f, u[..., 1], self.fin_reference_area, v.fin_reading)):
+        # the linear cavitator of variant V2 drops its incidence term w_c/V (docs/benchmark.md)
+        for paper, w_l, delta, area, reading, heave in (
+                (comp.cavitator == "paper", w_c, u[..., 0], self.cavitator_area, v.cavitator_reading,
+                 comp.cavitator != "linear-v2"),
+                (comp.fins == "paper", w_f, u[..., 1], self.fin_reference_area, v.fin_reading, True)):
             if partials:
                 out.append(surface_force(ub, w_l, delta, area, self.coefficient, rho, reading) if paper else
-                           linear_surface_force(ub, w_l, delta, area, self.coefficient, rho))
+                           linear_surface_force(ub, w_l, delta, area, self.coefficient, rho, heave=heave))
             elif paper:
                 k, gx, gz, *_ = surface_terms(ub, w_l, delta, area, self.coefficient, rho, reading, False)
                 out.append((k * gx, k * gz))
             else:
-                out.append(linear_surface_terms(ub, w_l, delta, area, self.coefficient, rho, partials=False)[:2])
+                out.append(linear_surface_terms(ub, w_l, delta, area, self.coefficient, rho, partials=False,
+                                                heave=heave)[:2])
         return out[0], out[1], w_c
 
     def _offset(self, ub, w_c, x, x_delayed):

@@ -16,7 +16,7 @@ import numpy as np
 from supercav._validate import stack_last
 from supercav.trim import TrimPoint
 
-__all__ = ["LinearModel", "linearize", "PAPER_STATES"]
+__all__ = ["LinearModel", "linearize", "linearize_about", "PAPER_STATES"]
 
 #: The paper's 2-state model (32): heave velocity and pitch rate.
 PAPER_STATES = ("w", "q")
@@ -157,4 +157,42 @@ def linearize(point: TrimPoint, *, method: str = "analytic", states=None) -> Lin
             e[..., j] = h0
             B[..., :, j] = (model.rhs(0.0, point.x, point.u + e) - model.rhs(0.0, point.x, point.u - e)) / (2 * h0)
     lm = LinearModel(A, B, model.state_names, model.input_names, point, method)
+    return lm.reduced(states) if states is not None else lm
+
+
+def linearize_about(model, x, u, *, states=None) -> LinearModel:
+    """Analytic linearization (eqs. 18-32) about any point ``(x, u)``, not necessarily an equilibrium.
+
+    The expansion an author linearizing by hand would make about the straight run with zero deflection
+    and zero incidence is ``linearize_about(model, model.pack(), [0, 0])``; at a point that is not a trim
+    the weight is not balanced there, and the model holds only the partial derivatives.
+
+    Parameters
+    ----------
+    model : PitchModel
+        Vehicle at its operating point.
+    x, u : array_like
+        State and deflections [SI, rad] of the expansion.
+    states : sequence of str, optional
+        Keep only these states, e.g. :data:`PAPER_STATES`.
+
+    Returns
+    -------
+    LinearModel
+        With ``point = None`` (not a trim).
+
+    Examples
+    --------
+    >>> from supercav.vehicle import preset
+    >>> from supercav.eom import PitchModel
+    >>> m = PitchModel(*preset("paper"))
+    >>> lm = linearize_about(m, m.pack(), [0.0, 0.0], states=PAPER_STATES)
+    >>> lm.A.shape
+    (2, 2)
+    """
+    if model.delay is not None:
+        raise ValueError("the delayed-cavity model (cavity_memory) has no finite-dimensional linearization;"
+                         " linearize the same vehicle without cavity memory")
+    A, B = model.jacobian(np.asarray(x, dtype=float), np.asarray(u, dtype=float))
+    lm = LinearModel(A, B, model.state_names, model.input_names, None, "analytic")
     return lm.reduced(states) if states is not None else lm

@@ -16,7 +16,7 @@ import numpy as np
 from supercav._validate import as_value, finite, is_batch, nonnegative, positive, require
 from supercav.hydro.cavity import BenchmarkCavity, CavityModel, cavity_radius
 from supercav.hydro.fins import immersed_area, span_for_area
-from supercav.hydro.surface import SurfaceReading
+from supercav.hydro.surface import CAVITATOR_READING, DISK_CAVITATOR_READING, FIN_READING, SurfaceReading
 
 __all__ = [
     "Water",
@@ -29,20 +29,11 @@ __all__ = [
     "Vehicle",
     "CAVITATOR_READING",
     "FIN_READING",
+    "DISK_CAVITATOR_READING",
     "PRESETS",
     "DK_DENSITY_RATIO",
     "preset",
 ]
-
-#: Reading of eqs. (1)-(3) used for the cavitator: incidence = local flow angle
-#: + delta_c, L and D resolved by the local flow angle, lift term ``-L cos`` as
-#: printed in (3).  Chosen by :func:`supercav.jobs.identify.identify` (best
-#: self-consistent reading against the printed A, B); see docs/conventions.md.
-CAVITATOR_READING = SurfaceReading(lift_sign=1, deflection_sign=1, name="body-frame, -L cos (eq. 3)")
-#: Reading of eqs. (7)-(9) used for the fins: body frame, lift term ``+L cos`` as
-#: printed in (9) (the normal force of a plate that turns with delta_f), and a
-#: positive delta_f gives an upward force, the same sense as a positive delta_c.
-FIN_READING = SurfaceReading(lift_sign=-1, deflection_sign=-1, name="body-frame, +L cos (eq. 9)")
 
 
 @dataclass(frozen=True)
@@ -181,7 +172,7 @@ class Fins:
 
 
 _CHOICES = {
-    "cavitator": ("paper", "linear"),
+    "cavitator": ("paper", "linear", "linear-v2"),
     "fins": ("paper", "benchmark"),
     "planing": ("none", "benchmark"),
     "speed": ("dynamic", "constant"),
@@ -196,9 +187,10 @@ class Components:
 
     Parameters
     ----------
-    cavitator : {"paper", "linear"}
+    cavitator : {"paper", "linear", "linear-v2"}
         ``"paper"``: eqs. (1)-(3) of [Cao2011] with ``Vehicle.cavitator_reading``;
-        ``"linear"``: the benchmark's ``C_x0 (1+sigma) q S (w/V + delta_c)`` [DK2003].
+        ``"linear"``: the benchmark's ``C_x0 (1+sigma) q S (w/V + delta_c)`` [DK2003] as reconstructed
+        here (V1); ``"linear-v2"``: without the incidence term ``w/V`` (a disk normal to the body axis).
     fins : {"paper", "benchmark"}
         ``"paper"``: eqs. (7)-(9), immersed area from the cavity at the fins;
         ``"benchmark"``: ``n`` times the linear cavitator force at the fins.
@@ -424,13 +416,14 @@ class Vehicle:
 DK_DENSITY_RATIO = 2.0
 #: Paper operating point [Cao2011, sec. 4]: u0 = 124 m/s, sigma = 0.02.
 PAPER_OPERATING_POINT = OperatingPoint(speed=124.0, sigma=0.02)
-#: Identified by :func:`supercav.jobs.identify.identify` from the printed A, B (33)-(34)
-#: with the fins 1.2 m aft of the cavitator; regenerate with ``supercav identify``.
+#: Identified by :func:`supercav.jobs.identify.identify` from the printed A, B (33)-(34) with the fins 1.2 m
+#: aft of the cavitator: the best reading (cavitator eq. 3, fins eq. 9, body frame), expanded about zero
+#: deflection and incidence, with A22 left out (the outlier); regenerate with ``supercav identify``.
 PAPER_IDENTIFIED = {
-    "mass_kg": 5.941202345072638,
-    "pitch_inertia_kg_m2": 0.5237169525492202,
-    "cg_station_m": 1.0928967673678476,
-    "fin_immersed_area_m2": 5.898687770173685e-04,
+    "mass_kg": 5.941079329636265,
+    "pitch_inertia_kg_m2": 0.5236988282905768,
+    "cg_station_m": 1.0928996699357707,
+    "fin_immersed_area_m2": 5.896293657814001e-04,
 }
 #: Assumed fin chord of the preset [m]: only the immersed area is identifiable.
 PAPER_FIN_CHORD = 0.02

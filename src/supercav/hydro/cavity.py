@@ -20,7 +20,41 @@ import numpy as np
 
 from supercav._validate import positive
 
-__all__ = ["CavityModel", "BenchmarkCavity", "cavity_radius", "cavity_max_radius", "cavity_length"]
+__all__ = ["CavityModel", "BenchmarkCavity", "cavity_radius", "cavity_max_radius", "cavity_length",
+           "vapour_cavitation_number"]
+
+#: Standard atmosphere at sea level [Pa], for :func:`vapour_cavitation_number`.
+P_ATM = 101325.0
+#: Vapour pressure of water at 20 deg C [Pa], for :func:`vapour_cavitation_number`.
+P_VAPOUR_20C = 2339.0
+
+
+def vapour_cavitation_number(speed, density=1000.0, gravity=9.81, depth=0.0, ambient_pressure=P_ATM,
+                             vapour_pressure=P_VAPOUR_20C):
+    """Cavitation number of a vapour cavity, ``sigma_v = (p_atm + rho g h - p_v) / (rho V^2 / 2)`` [-].
+
+    A cavity at a lower ``sigma`` has a pressure above the vapour pressure: gas must be fed into it
+    (a ventilated cavity).  The cavity formulas of this package take ``sigma`` as given and do not
+    model where the cavity's gas comes from; this function only says which kind of cavity a ``sigma``
+    means.
+
+    Parameters
+    ----------
+    speed : float
+        Speed [m/s].
+    density, gravity : float
+        Water density [kg/m^3] and gravity [m/s^2].
+    depth : float
+        Depth [m].
+    ambient_pressure, vapour_pressure : float
+        Pressure at the surface and vapour pressure [Pa] (defaults: sea-level atmosphere, water at 20 deg C).
+
+    Examples
+    --------
+    >>> round(vapour_cavitation_number(75.0), 4)   # the benchmark's speed: sigma = 0.03 is ventilated
+    0.0352
+    """
+    return (ambient_pressure + density * gravity * depth - vapour_pressure) / (0.5 * density * speed**2)
 
 
 @dataclass(frozen=True)
@@ -68,7 +102,9 @@ class BenchmarkCavity:
         R(x) = R_k \\sqrt{1 - (1 - c\\,\\sigma/(1+\\sigma))\\,|1 - x/L_{k2}|^{p}}
 
     with ``a = 1.92, b = 3, c = 4.5, p = 40/17``.  At the transom ``x = L`` this is
-    the benchmark's ``R_c``.  The cavity closes at ``x = 2 L_k2``.
+    the benchmark's ``R_c``.  The formula does not close by itself: at ``x = 2 L_k2`` it still gives
+    ``R_k sqrt(c sigma/(1+sigma))`` (0.36 ``R_k`` at ``sigma = 0.03``); the cavity is taken to end there,
+    so the radius jumps from that value to 0 at ``x = 2 L_k2`` (only the body, well ahead of it, matters).
 
     Parameters
     ----------
@@ -132,14 +168,19 @@ def cavity_radius(x, rn: float, sigma: float, model=CavityModel(), cx0: float = 
 
         R(x) = R_c \\sqrt{1 - (1 - R_1^2/R_c^2)(1 - 2(x-x_1)/(L_{cav}-2x_1))^2},\\quad x \\ge x_1
 
-    with ``R_1 = R(x_1)``.  The second branch closes where its square root
-    vanishes (just beyond ``x = L_cav - x_1``); from there on the cavity has
-    closed and 0 is returned.
+    with ``R_1 = R(x_1)``.  The second branch is back at ``R_1`` at ``x = L_cav - x_1`` (it is
+    symmetric about ``L_cav / 2``) and would close only where its square root vanishes, beyond
+    ``L_cav``; the cavity is taken to end at ``L_cav`` (eq. 5), so the radius jumps there from
+    ``R(L_cav^-)`` (about 1.4 ``R_n`` at ``sigma = 0.02``) to 0.  Only the body, well ahead of the
+    closure, uses the formula.
 
     Examples
     --------
     >>> round(float(cavity_radius(0.0, 0.0191, 0.02)), 6)
     0.0191
+    >>> lcav = cavity_length(0.0191, 0.02)
+    >>> round(float(cavity_radius(lcav * (1 - 1e-12), 0.0191, 0.02)) / 0.0191, 2), float(cavity_radius(lcav, 0.0191, 0.02))
+    (1.4, 0.0)
     """
     xa = np.asarray(x, dtype=float)
     if np.any(xa < 0):

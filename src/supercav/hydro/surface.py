@@ -53,7 +53,7 @@ import numpy as np
 from supercav._validate import as_value, sign, stack_last
 
 __all__ = ["SurfaceReading", "SurfaceForce", "surface_force", "surface_terms", "linear_surface_force",
-           "linear_surface_terms"]
+           "linear_surface_terms", "CAVITATOR_READING", "FIN_READING", "DISK_CAVITATOR_READING", "NAMED_READINGS"]
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,29 @@ class SurfaceReading:
         from dataclasses import replace
 
         return replace(self, deflection_sign=s)
+
+
+#: Reading of eqs. (1)-(3) used for the paper's cavitator: incidence = local flow angle + delta_c, L and D
+#: resolved by the local flow angle, lift term ``-L cos`` as printed in (3).  Chosen by
+#: :func:`supercav.jobs.identify.identify` (best self-consistent reading against the printed A, B); see
+#: docs/conventions.md.  It is *not* the force on a disk: it turns the force through ``2 alpha + delta``
+#: (``dF_z/dalpha = -2 qSC`` at zero deflection), so the cavitator lifts with incidence.
+CAVITATOR_READING = SurfaceReading(lift_sign=1, deflection_sign=1, name="body-frame, -L cos (eq. 3)")
+#: Reading of eqs. (7)-(9) used for the fins: body frame, lift term ``+L cos`` as printed in (9), a positive
+#: delta_f giving an upward force (the same sense as a positive delta_c).  This is the force normal to a flat
+#: plate that turns with delta_f, ``F = C q S cos(eps)`` along its normal: no force across the body axis from
+#: incidence at zero deflection, a drag ``C q S`` on the immersed area at zero deflection.
+FIN_READING = SurfaceReading(lift_sign=-1, deflection_sign=-1, name="body-frame, +L cos (eq. 9)")
+#: The physical disk cavitator: a flat disk carries pressure only, so its force is normal to its face,
+#: ``F = C q S cos(eps)`` along the disk normal, ``F_z = C q S cos(eps) sin(delta_c)`` with ``eps = alpha +
+#: delta_c``: no body-axis heave force at zero deflection whatever the incidence.  The same law as
+#: :data:`FIN_READING`, on the cavitator, a positive delta_c giving an upward force.
+DISK_CAVITATOR_READING = SurfaceReading(lift_sign=-1, deflection_sign=-1, name="body-frame, +L cos (disk normal force)")
+#: Readings selectable by name (``[readings.cavitator] name = "disk"``), per surface.
+NAMED_READINGS = {
+    "cavitator": {"paper": CAVITATOR_READING, "disk": DISK_CAVITATOR_READING},
+    "fins": {"paper": FIN_READING},
+}
 
 
 @dataclass(frozen=True)
@@ -240,24 +263,26 @@ def surface_terms(u_l, w_l, delta, area, coefficient, density, reading: SurfaceR
 
 
 def linear_surface_terms(u_l, w_l, delta, area, coefficient, density, deflection_sign: int = 1,
-                         partials: bool = True):
+                         partials: bool = True, heave: bool = True):
     """The formulas of :func:`linear_surface_force`, for floats or arrays over samples alike.
 
     Returns ``fx, fz, dfx, dfz`` [N; partials over ``(u_l, w_l, delta)`` stacked on the last axis,
-    None with ``partials=False``].
+    None with ``partials=False``].  ``heave=False`` drops the incidence term ``w_l/V``.
     """
     h = 0.5 * density * area * coefficient
     s = deflection_sign
-    fz = -h * (u_l * w_l + s * delta * u_l * u_l)
+    kw = 1.0 if heave else 0.0
+    fz = -h * (kw * u_l * w_l + s * delta * u_l * u_l)
     fx = -h * u_l * u_l
     if not partials:
         return fx, fz, None, None
-    dfz = stack_last((-h * (w_l + 2.0 * s * delta * u_l), -h * u_l, -h * s * u_l * u_l))
+    dfz = stack_last((-h * (kw * w_l + 2.0 * s * delta * u_l), -h * kw * u_l, -h * s * u_l * u_l))
     dfx = stack_last((-2.0 * h * u_l, 0.0 * u_l, 0.0 * u_l))
     return fx, fz, dfx, dfz
 
 
-def linear_surface_force(u_l, w_l, delta, area, coefficient, density, deflection_sign: int = 1) -> SurfaceForce:
+def linear_surface_force(u_l, w_l, delta, area, coefficient, density, deflection_sign: int = 1,
+                         heave: bool = True) -> SurfaceForce:
     """Linearised normal force of the benchmark [DK2003]: ``F_z = -(1/2) rho V^2 S C (w_l/V + s delta)``.
 
     With ``V = u_l``; the drag ``(1/2) rho V^2 S C`` acts along ``-x``.  The
@@ -270,6 +295,11 @@ def linear_surface_force(u_l, w_l, delta, area, coefficient, density, deflection
         As in :func:`surface_force`.
     deflection_sign : {+1, -1}
         +1: a positive deflection gives an upward (negative z) force.
+    heave : bool
+        Keep the incidence term ``-(1/2) rho V^2 S C w_l/V`` (True: the benchmark as reconstructed
+        here, variant V1).  A disk normal to the body axis has no such term: the linearisation of
+        :data:`DISK_CAVITATOR_READING` at zero deflection is ``F_z = -(1/2) rho V^2 S C s delta``
+        (False: variant V2, ``Components.cavitator = "linear-v2"``).
 
     Examples
     --------
@@ -277,7 +307,8 @@ def linear_surface_force(u_l, w_l, delta, area, coefficient, density, deflection
     >>> round(f.fz, 6)
     -23.754375
     """
-    fx, fz, dfx, dfz = linear_surface_terms(u_l, w_l, delta, area, coefficient, density, deflection_sign)
+    fx, fz, dfx, dfz = linear_surface_terms(u_l, w_l, delta, area, coefficient, density, deflection_sign,
+                                            heave=heave)
     alpha = np.arctan2(w_l, u_l)
     return SurfaceForce(fx=as_value(fx), fz=as_value(fz), dfx=dfx, dfz=dfz, lift=as_value(-fz),
                         drag=as_value(-fx), alpha=as_value(alpha), incidence=as_value(alpha + deflection_sign * delta))

@@ -78,7 +78,7 @@ def _parse_matrix(text: str, name: str):
 def _cmd_identify(args) -> int:
     import json
 
-    from supercav.jobs.identify import PAPER_A, PAPER_B, identify
+    from supercav.jobs.identify import PAPER_A, PAPER_B, POINT_DESCRIPTIONS, identify
     from supercav.io.files import atomic_write_text
     from supercav.io.report import jsonable
     from supercav.vehicle import preset
@@ -92,22 +92,34 @@ def _cmd_identify(args) -> int:
         vehicle, op = preset("paper")
     A = _parse_matrix(args.A, "A") if args.A else PAPER_A
     B = _parse_matrix(args.B, "B") if args.B else PAPER_B
-    ident = identify(vehicle, op, A, B)
+    ident = identify(vehicle, op, A, B, at=args.at, leave_out=args.leave_out)
     best = ident.best
     print(f"best self-consistent reading: cavitator '{best.cavitator.name}', fins '{best.fins.name}'")
+    print(f"expansion point: {best.at} ({POINT_DESCRIPTIONS[best.at]}); "
+          f"left out: {best.left_out or 'none'} (search: --at {args.at} --leave-out {args.leave_out})")
     for k, v in best.params.items():
         print(f"  {k:22s} {v:.10g}")
     print(f"  {'x_cavitator_m':22s} {best.vehicle.x_cavitator:.10g}")
     print(f"  {'x_fin_m':22s} {best.vehicle.x_fin:.10g}")
-    print("entry    printed        model          digits  sign")
+    print(f"  {'mean_density_ratio':22s} {ident.mean_density_ratio:.4g} (of water: the hull is lighter than water)"
+          if ident.mean_density_ratio < 1 else f"  {'mean_density_ratio':22s} {ident.mean_density_ratio:.4g}")
+    print("entry    printed        model          digits  half-units  sign")
     for e in ident.entries:
         print(f"{e['name']:6s} {e['printed']:>12.6g} {e['model']:>14.8g}   {e['digits']}/{e['printed_digits']}"
-              f"     {'ok' if e['sign_ok'] else 'OPPOSITE'}")
+              f"     {e['half_units']:>8.3g}    {'ok' if e['sign_ok'] else 'OPPOSITE'}"
+              f"{'' if e['fitted'] else '  (left out)'}")
+    print(f"{ident.n_full} of {len(ident.entries)} entries reproduce all their printed digits (magnitudes)")
+    o = ident.outlier
+    if o is not None:
+        print(f"outlier {o['entry']}: {o['half_units']:.3g} half-units of its last printed digit ({o['relative']:.2e} "
+              "relative)" + (f"; the identity of A asks for {o['identity_value']:.7g}" if "identity_value" in o else ""))
     ch = ident.checks["A_identity"]
     print(f"A identity residual {ch['relative_residual']:.2e} (rounding bound {ch['rounding_bound']:.2e}); "
           f"fit RMS {best.rms:.2e}; sign mismatch: {', '.join(ident.sign_mismatch) or 'none'}")
     if args.json:
-        data = {"params": best.params, "entries": ident.entries, "checks": ident.checks,
+        data = {"params": best.params, "entries": ident.entries, "checks": ident.checks, "outlier": o,
+                "linearization_point": best.at, "left_out": best.left_out, "full_digits": ident.n_full,
+                "mean_density_ratio": ident.mean_density_ratio,
                 "cavitator_reading": best.cavitator.name, "fin_reading": best.fins.name}
         atomic_write_text(args.json, json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n")
     return 0
@@ -205,6 +217,11 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("config", nargs="?", help="TOML with the known vehicle (default: the paper preset)")
     i.add_argument("--A", help="printed A as 'a11,a12;a21,a22' (default: the paper's (33))")
     i.add_argument("--B", help="printed B as 'b11,b12;b21,b22' (default: the paper's (34))")
+    i.add_argument("--at", choices=("both", "trim", "zero"), default="both",
+                   help="expansion point(s) to search: the level-flight trim, zero deflection and incidence, or both")
+    i.add_argument("--leave-out", dest="leave_out", default="auto",
+                   choices=("auto", "none", "A11", "A12", "A21", "A22", "B11", "B12", "B21", "B22"),
+                   help="leave-one-out search (auto), every entry fitted (none), or this entry out of every fit")
     i.add_argument("--json", help="also write the identification to this JSON file")
     i.set_defaults(func=_cmd_identify)
     return p

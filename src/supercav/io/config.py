@@ -14,12 +14,13 @@ section but ``[operating_point]``, ``[cavitator]``, ``[body]``, ``[fins]`` and `
     [water]            density [kg/m^3], gravity [m/s^2]
     [cavity]           model = "paper" (rc_a, rc_b, l_a, l_b, x1_over_rn: eq. 5 coefficients)
                        or "benchmark" (half_length_a, half_length_b, neck_c, exponent)
-    [components]       cavitator = "paper"|"linear", fins = "paper"|"benchmark",
+    [components]       cavitator = "paper"|"linear"|"linear-v2", fins = "paper"|"benchmark",
                        planing = "none"|"benchmark", speed = "dynamic"|"constant",
                        kinematics = "exact"|"small-angle", reference = "cg"|"cavitator",
                        cavity_memory = true|false
     [readings.cavitator], [readings.fins]
-                       lift_sign, deflection_sign, drag_sign, incidence_factor, resolution_factor
+                       name = "paper"|"disk" (cavitator; fins: "paper"), then any of lift_sign, deflection_sign,
+                       drag_sign, incidence_factor, resolution_factor
     [design]           poles = [[re, im], ...] [rad/s] -- or natural_frequency [rad/s], damping [-];
                        gain = [[...], [...]] over feedback_states = [...], lqr_q = [...], lqr_r = [...]
     [open_loop]        step [rad] | step_deg [deg], t_end [s]
@@ -51,7 +52,7 @@ import numpy as np
 from supercav.control.design import CONTROLLERS, DesignSpec
 from supercav.control.schedule import GainSchedule, schedule_from_data
 from supercav.hydro.cavity import BenchmarkCavity, CavityModel
-from supercav.hydro.surface import SurfaceReading
+from supercav.hydro.surface import NAMED_READINGS, SurfaceReading
 from supercav.io.config_uncertainty import dumps_montecarlo, dumps_uncertainty, parse_montecarlo, parse_uncertainty
 from supercav.io.config_uncertainty import toml_value as _fmt
 from supercav.io.files import read_data, read_text
@@ -138,8 +139,14 @@ def _build(where: str, cls, table: dict, *, ints=()):
         raise ValueError(f"{where} is missing key(s): {', '.join(missing) or exc}") from None
 
 
-def _reading(where: str, table: dict, default: SurfaceReading) -> SurfaceReading:
-    _check_keys(where, table, _READING_KEYS)
+def _reading(where: str, table: dict, default: SurfaceReading, named: dict) -> SurfaceReading:
+    _check_keys(where, table, _READING_KEYS + ("name",))
+    table = dict(table)
+    if "name" in table:  # a named reading (supercav.hydro.surface.NAMED_READINGS); integer keys override it
+        key = table.pop("name")
+        if key not in named:
+            raise ValueError(f"{where}.name must be one of {', '.join(map(repr, named))}, got {_echo(key)}")
+        default = named[key]
     kwargs = {}
     for k, v in table.items():
         if isinstance(v, bool) or not isinstance(v, int):
@@ -147,6 +154,12 @@ def _reading(where: str, table: dict, default: SurfaceReading) -> SurfaceReading
         kwargs[k] = v
     same = all(getattr(default, k) == v for k, v in kwargs.items())
     return dataclasses.replace(default, **kwargs, name=default.name if same else "custom")
+
+
+def _reading_name(reading: SurfaceReading, named: dict) -> list:
+    """``name = "..."`` for a named reading other than the first (the default), for the writer."""
+    keys = [k for k, r in named.items() if r == reading]
+    return [f'name = "{keys[0]}"'] if keys and keys[0] != next(iter(named)) else []
 
 
 def _parse(text: str, source: str) -> dict:
@@ -188,8 +201,8 @@ def loads_config(text: str, *, source: str = "config", base_dir=None) -> Config:
     else:
         mass = _build("[mass]", MassProperties, mtab)
     rtab = data.get("readings", {})
-    cav_r = _reading("[readings.cavitator]", rtab.get("cavitator", {}), CAVITATOR_READING)
-    fin_r = _reading("[readings.fins]", rtab.get("fins", {}), FIN_READING)
+    cav_r = _reading("[readings.cavitator]", rtab.get("cavitator", {}), CAVITATOR_READING, NAMED_READINGS["cavitator"])
+    fin_r = _reading("[readings.fins]", rtab.get("fins", {}), FIN_READING, NAMED_READINGS["fins"])
     vehicle = Vehicle(cavitator=cav, body=body, fins=fins, mass=mass, water=water, cavity=cavity,
                       cavitator_reading=cav_r, fin_reading=fin_r, components=components)
     actuators = _actuators(data.get("actuators"))
@@ -400,8 +413,9 @@ def dumps_config(cfg: Config) -> str:
     _table(L, "cavity", v.cavity, _CAVITY_KEYS[cmodel], extra=[f'model = "{cmodel}"'])
     _table(L, "components", v.components, ("cavitator", "fins", "planing", "speed", "kinematics", "reference",
                                            "cavity_memory"))
-    _table(L, "readings.cavitator", v.cavitator_reading, _READING_KEYS)
-    _table(L, "readings.fins", v.fin_reading, _READING_KEYS)
+    _table(L, "readings.cavitator", v.cavitator_reading, _READING_KEYS,
+           extra=_reading_name(v.cavitator_reading, NAMED_READINGS["cavitator"]))
+    _table(L, "readings.fins", v.fin_reading, _READING_KEYS, extra=_reading_name(v.fin_reading, NAMED_READINGS["fins"]))
     d = cfg.design
     dl = []
     if d.poles is not None:

@@ -18,8 +18,11 @@ from supercav.control.analysis import time_unit
 from supercav.io.files import atomic_write_text
 from supercav.io.plotting import plot_closed_loop, plot_open_loop
 from supercav.io.report_hardware import hardware_markdown
+from supercav.io.report_identify import (agreement_markdown, consistency_markdown, identification_markdown,
+                                         identification_results, surface_laws_markdown, surface_laws_results)
 from supercav.jobs.analyze import Analysis
-from supercav.jobs.reproduce import PAPER_K, PAPER_K_DECIMALS, Reproduction
+from supercav.jobs.printed import PAPER_FIG1_WINDOW_S, PAPER_K, PAPER_K_DECIMALS
+from supercav.jobs.reproduce import Reproduction
 from supercav.vehicle import DK_DENSITY_RATIO, MassProperties
 
 __all__ = ["jsonable", "atomic_write_text", "reproduce_results", "analysis_results", "write_reproduce",
@@ -101,8 +104,6 @@ def analysis_results(an: Analysis) -> dict:
 def reproduce_results(rep: Reproduction) -> dict:
     """JSON-ready results of ``supercav reproduce`` (keys listed in the README)."""
     ident, pre = rep.identification, rep.preset
-    best = ident.best
-    tp = pre.trim
     pl = rep.paper_placement
     cands = [pl] + list(pl.alternatives)
     out = analysis_results(pre)
@@ -111,20 +112,8 @@ def reproduce_results(rep: Reproduction) -> dict:
         "model": {"states": list(pre.model.state_names), "inputs": list(pre.model.input_names),
                   "A": pre.model.A, "B": pre.model.B, "A_numeric": pre.model_numeric.A,
                   "B_numeric": pre.model_numeric.B},
-        "identified": {"mass_kg": best.params["mass_kg"],
-                       "pitch_inertia_kg_m2": best.params["pitch_inertia_kg_m2"],
-                       "x_cavitator_m": tp.model.x_c, "x_fin_m": tp.model.x_f,
-                       "fin_immersed_area_m2": best.params["fin_immersed_area_m2"], "cg_station_m": best.params["cg_station_m"],
-                       "cavitator_reading": best.cavitator.name, "fin_reading": best.fins.name,
-                       "rms_relative_error": best.rms, "max_relative_error": best.max_error,
-                       "free_fin_distance_m": ident.free_distance.params["fin_distance_m"]},
-        "agreement": {"A_digits": ident.A_digits, "B_digits": ident.B_digits,
-                      "sign_mismatch": ident.sign_mismatch, "entries": ident.entries,
-                      "checks": ident.checks,
-                      "readings": [{"cavitator": f.cavitator.name, "fins": f.fins.name,
-                                    "self_consistent": f.self_consistent, "trim": f.ok,
-                                    "sign_mismatch": list(f.sign_mismatch),
-                                    "rms": f.rms if f.ok else None, "note": f.message} for f in ident.fits]},
+        **identification_results(ident, pre.model.A, pre.model.B),
+        "surface_laws": surface_laws_results(rep.laws, pre.config.op, pre.config.vehicle.water),
         "open_loop": _open_loop_block(rep.paper_open_loop),
         "open_loop_model": _open_loop_block(pre.open_loop),
         "design": {"on": "printed A, B (33)-(34)", "poles": rep.recovered_poles, "K": cands[rep.k37_index or 0].K,
@@ -192,11 +181,6 @@ def _step_table(steps, lines: list[str]) -> None:
         lines += [f"[{k}] {n}." for k, n in enumerate(notes, 1)]
 
 
-#: The window of the paper's Fig. 1 [s] and the largest value it reports there: "w and q responded between
-#: 0s to 1.2s ... The largest value could be reach 10^30" [Cao2011, sec. 4].
-PAPER_FIG1_WINDOW_S = 1.2
-
-
 def _crossing_sentence(ol) -> str:
     """When |w| and |q| of the open-loop step reach the crossing level, against the paper's Fig. 1 window."""
     level, t_end = ol.crossing_level, float(ol.response.t[-1])
@@ -238,52 +222,18 @@ def reproduce_markdown(rep: Reproduction) -> str:
     ident, pre = rep.identification, rep.preset
     best, tp = ident.best, pre.trim
     v = pre.config.vehicle
+    dk = MassProperties.from_geometry(v.body, DK_DENSITY_RATIO, v.water)
     L = []
     L += ["# Cao (2011) reproduced: supercavitating vehicle pitch control by robust pole allocation", "",
           "Z. Cao, *Control of Supercavitating Vehicles Based on Robust Pole Allocation Methodology*, "
           "Modern Applied Science 5(2), 2011. Printed values are eqs. (33), (34), (37); every computed value "
           "comes from the physical model of eqs. (1)-(13) linearized as in (18)-(32).", ""]
-    # identification
-    dk = MassProperties.from_geometry(v.body, DK_DENSITY_RATIO, v.water)
-    L += ["## 1. Identified parameters", "",
-          "The paper does not print the mass, pitch inertia, CG station or immersed fin area. They are fitted "
-          f"by least squares to the printed A and B (known, from the preset: Rn = {v.cavitator.radius:g} m, "
-          f"R = {v.body.radius:g} m, L = {v.body.length:g} m, sigma = {pre.config.op.sigma:g}, u0 = "
-          f"{pre.config.op.speed:g} m/s, fins {v.fins.distance:g} m aft of the cavitator, rho = "
-          f"{v.water.density:g} kg/m^3, g = {v.water.gravity:g} m/s^2, C = {v.cavitator.drag_coefficient:g}"
-          "(1 + sigma)).", "",
-          "| parameter | identified | Dzielski-Kurdila formulas (density ratio 2) |", "|---|---|---|",
-          f"| mass m [kg] | {best.params['mass_kg']:.6g} | {dk.mass:.6g} |",
-          f"| pitch inertia I_y [kg m^2] | {best.params['pitch_inertia_kg_m2']:.6g} | {dk.pitch_inertia:.6g} |",
-          f"| CG aft of the nose [m] | {best.params['cg_station_m']:.6g} | {dk.cg_station:.6g} (17L/28) |",
-          f"| cavitator station x_c from CG [m] | {tp.model.x_c:.6g} | |",
-          f"| fin station x_f from CG [m] | {tp.model.x_f:.6g} | |",
-          f"| immersed fin area S [m^2] | {best.params['fin_immersed_area_m2']:.6g} | |", "",
-          f"Only the immersed fin area is identifiable; the preset gives its {v.fins.count} fins a chord of "
-          f"{v.fins.chord:g} m and the span ({v.fins.span:.5g} m) that yields that area through a cavity of "
-          f"radius {tp.model.cavity_radius_fins:.5g} m at the fins (eq. 4). "
-          f"The CG comes out at the Dzielski-Kurdila station 17L/28 to "
-          f"{abs(best.params['cg_station_m'] / dk.cg_station - 1):.1e} relative, but the mass and inertia "
-          "do not follow the Dzielski-Kurdila formulas (no single density ratio gives both).",
-          "",
-          f"Check on the known distance: refitting with the fin-cavitator distance free as well gives "
-          f"{ident.free_distance.params['fin_distance_m']:.6g} m (given: {v.fins.distance:g} m).", ""]
-    L += ["Reading of the ambiguous formulas kept (best self-consistent one, section 4):", "",
-          f"- cavitator, eqs. (1)-(3): **{best.cavitator.name}**, positive delta_c "
-          f"{'raises' if best.cavitator.deflection_sign > 0 else 'lowers'} the incidence;",
-          f"- fins, eqs. (7)-(9): **{best.fins.name}**, with a positive delta_f giving an upward force.", ""]
-    # matrices
-    L += ["## 2. Printed versus computed A and B (2-state model (32), states w, q; inputs delta_c, delta_f)", "",
-          "Digits: leading significant digits of the printed value that the model reproduces to within half a "
-          "unit of that digit.", "",
-          "| entry | printed | model (trim, analytic) | agreeing digits | sign |", "|---|---|---|---|---|"]
-    for e in ident.entries:
-        L.append(f"| {e['name']} | {e['printed']:.6g} | {e['model']:.7g} | {e['digits']} of {e['printed_digits']} "
-                 f"| {'ok' if e['sign_ok'] else '**opposite**'} |")
+    L += identification_markdown(ident, tp, pre.config.op)
+    L += agreement_markdown(ident, pre.model.A, pre.model.B, tp)
     an, nu = pre.model, pre.model_numeric
     rel = np.max(np.abs(an.A - nu.A)) / np.max(np.abs(an.A))
     relb = np.max(np.abs(an.B - nu.B)) / np.max(np.abs(an.B))
-    L += ["", f"Analytic (eqs. 18-32) and numerical (central differences) linearizations agree to "
+    L += [f"At the trim, analytic (eqs. 18-32) and numerical (central differences) linearizations agree to "
           f"{rel:.1e} (A) and {relb:.1e} (B), relative to the largest entry.", ""]
     # trim
     L += ["## 3. Trim (eq. 14)", "",
@@ -292,35 +242,11 @@ def reproduce_markdown(rep: Reproduction) -> str:
           f"fin force {tp.forces['fins_fz_N']:.5g} N (z down), weight {tp.forces['weight_N']:.5g} N; thrust "
           f"balancing the drag {tp.thrust:.5g} N. Residuals (m du/dt, m dw/dt, I_y dq/dt): "
           f"{', '.join(f'{r:.1e}' for r in tp.residual)} N, N, N m.", ""]
-    # consistency
     ch = ident.checks
-    L += ["## 4. What the printed matrices allow", "",
-          "These checks hold for every reading of eqs. (1)-(3), (7)-(9) in which each surface force depends on "
-          "the state through the local heave velocity w - q x_i of eq. (27) and each moment is that of its own "
-          "force about the CG (eqs. 10-11).", "",
-          f"- **Sign of B11 or B21.** {ch['cavitator_force_moment_sign']['statement']}. Printed: B11 = "
-          f"{ch['cavitator_force_moment_sign']['B11']:g}, B21 = {ch['cavitator_force_moment_sign']['B21']:g}, "
-          "the same sign. No self-consistent model reproduces both; with a positive deflection giving an upward "
-          f"force on both surfaces (as the printed fin column says), the model differs in the sign of "
-          f"{', '.join(ident.sign_mismatch) or 'no entry'}.",
-          f"- **Internal inconsistency of A.** {ch['A_identity']['formula']}: printed residual "
-          f"{ch['A_identity']['relative_residual']:.2e} relative, against {ch['A_identity']['rounding_bound']:.2e} "
-          "that rounding of the printed digits can explain. This bounds the agreement any reading can reach "
-          f"(best fit: RMS {best.rms:.1e}, max {best.max_error:.1e} relative), so A and B agree to 4-5 of their "
-          "6 printed digits and no further.",
-          f"- Kinematic identity {ch['kinematic_identity']['formula']}: residual "
-          f"{ch['kinematic_identity']['relative_residual']:.1e} relative (rounding bound "
-          f"{ch['kinematic_identity']['rounding_bound']:.1e}): consistent.", "",
-          "Readings tried (ranked by number of sign mismatches, then RMS relative error of the magnitudes):", "",
-          "| cavitator reading | fin reading | self-consistent | trim | sign mismatches | RMS |",
-          "|---|---|---|---|---|---|"]
-    for f in ident.fits:
-        L.append(f"| {f.cavitator.name} | {f.fins.name} | {'yes' if f.self_consistent else 'no'} | "
-                 f"{'yes' if f.ok else 'no'} | {', '.join(f.sign_mismatch) or '-'} | "
-                 f"{f'{f.rms:.2e}' if f.ok else 'n/a'} |")
+    L += consistency_markdown(ident)
     # open loop
     ol = rep.paper_open_loop
-    L += ["", "## 5. Open loop (Fig. 1)", "",
+    L += ["## 5. Open loop (Fig. 1)", "",
           f"Eigenvalues of the printed A: {', '.join(_c(z) for z in ol.eigenvalues)} rad/s; of the model A: "
           f"{', '.join(_c(z) for z in pre.open_loop.eigenvalues)} rad/s. Unstable, and completely controllable "
           f"(rank {ol.controllability.rank}, scaled controllability-matrix condition number "
@@ -352,12 +278,21 @@ def reproduce_markdown(rep: Reproduction) -> str:
     L += ["", _sensitivity_sentence(rep.paper_steps), "", "![Fig. 2](fig2_closed_loop.png)", ""]
     # hardware
     L += hardware_markdown(_hardware_block(rep), pre.config.op.speed)
+    L += surface_laws_markdown(rep.laws, pre.config.op, v.water)
     # not reproduced
-    L += ["## 9. What could not be reproduced, and why", "",
+    o = ident.outlier
+    last = (f"- The printed {o['entry']} to its last digit: {o['half_units']:.3g} half-units ({o['relative']:.1e} "
+            f"relative) from the model, which reproduces the other entries' printed digits (section 2); the printed A "
+            f"is internally inconsistent at {ch['A_identity']['relative_residual']:.1e} relative (section 4), and "
+            f"the identity asks for {o['entry']} = {o['identity_value']:.6g}."
+            if o is not None and "identity_value" in o else
+            f"- The last printed digits of {', '.join(e['name'] for e in ident.entries if e['digits'] < e['printed_digits'])}: "
+            f"the printed A is internally inconsistent at {ch['A_identity']['relative_residual']:.1e} relative "
+            "(section 4), beyond its rounding.")
+    L += ["## 10. What could not be reproduced, and why", "",
           f"- The sign of {', '.join(ident.sign_mismatch)}: B11 and B21 have the same sign in (34), which would put "
           "the cavitator behind the centre of gravity. The model keeps the physics and reports the mismatch.",
-          f"- The last one or two printed digits of A and B: the printed A is internally inconsistent at "
-          f"{ch['A_identity']['relative_residual']:.1e} relative (section 4), beyond its rounding.",
+          last,
           "- The mass and inertia of the Dzielski-Kurdila formulas: with a density ratio of 2 they give "
           f"{dk.mass:.4g} kg and {dk.pitch_inertia:.4g} kg m^2, against the {best.params['mass_kg']:.4g} kg and "
           f"{best.params['pitch_inertia_kg_m2']:.4g} kg m^2 the printed matrices require.",

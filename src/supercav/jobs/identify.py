@@ -3,30 +3,37 @@
 [Cao2011] prints the 2-state matrices (33)-(34) and the geometry (Rn, R, L,
 sigma, u0, fin-cavitator distance) but not the mass, pitch inertia, CG
 station or immersed fin area.  :func:`identify` fits those four by
-nonlinear least squares (trim -> analytic linearization -> relative error of
-each entry), for every admissible reading of the ambiguous eqs. (1)-(3) and
-(7)-(9) (:data:`CAVITATOR_READINGS` x :data:`FIN_READINGS`), ranks the
-readings by residual and keeps the best self-consistent one.
+nonlinear least squares (relative error of each entry) and searches three
+things beside them:
+
+* the reading of the ambiguous eqs. (1)-(3) and (7)-(9)
+  (:data:`CAVITATOR_READINGS` x :data:`FIN_READINGS`);
+* the point of the expansion (18)-(32) (:data:`LINEARIZATION_POINTS`): ``"trim"``,
+  the level-flight trim of eq. (14) (deflections that carry the weight), or
+  ``"zero"``, zero deflections and zero incidence at ``u0`` (the straight run about
+  which an author linearizing by hand would expand; the weight is not balanced
+  there, and the model keeps only the partials).  Same model, same physics; at a
+  nonzero deflection the surface forces pick up w and q derivatives of order
+  ``delta^2`` that the zero expansion does not have;
+* an outlier: fits that leave one of the eight entries out, which tell "one bad
+  entry" from "every entry slightly off".
+
+Fits are ranked by (sign mismatches, entries reproduced to all their printed
+digits, RMS relative error of the fitted entries); the best self-consistent fit
+is kept (the preset's).
 
 Magnitudes are fitted first: a reading and its mirror with the opposite
 deflection sign give identical magnitudes and opposite signs in the
 corresponding column of B, so the deflection senses are chosen afterwards
 (fewest sign mismatches; ties broken by the convention that a positive
 deflection of either surface gives an upward force).  Printed entries whose
-sign the reading cannot reproduce are reported, never absorbed.
-
-Two checks do not depend on the reading (they hold for every model whose
-surface forces depend on the state through ``w - q x_i`` of eq. 27 and whose
-moments are ``-x_i F_i``, eqs. 10-11): a force at the cavitator (ahead of the
-CG) and its moment have opposite signs, so ``B11 B21 < 0``; and with the
-stations and ``I_y/m`` taken from B and the known distance,
-``x_c x_f A11 + (x_c + x_f)(A12 - u0) + (I_y/m) A22 = 0``.
+sign the reading cannot reproduce are reported, never absorbed.  The checks
+that do not depend on the reading are :mod:`supercav.jobs.consistency`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -36,107 +43,71 @@ from scipy.optimize import least_squares
 from supercav.eom import PitchModel
 from supercav.hydro.fins import span_for_area
 from supercav.hydro.surface import SurfaceReading
-from supercav.linearize import PAPER_STATES, linearize
+from supercav.jobs.consistency import printed_consistency
+from supercav.jobs.printed import ENTRY_NAMES, PAPER_A, PAPER_B, PrintedMatrix, agreeing_digits, half_units
+from supercav.linearize import PAPER_STATES, linearize, linearize_about
 from supercav.trim import TrimError, trim
-from supercav.vehicle import MassProperties, OperatingPoint, Vehicle
+from supercav.vehicle import CAVITATOR_READING, DISK_CAVITATOR_READING, FIN_READING, MassProperties, \
+    OperatingPoint, Vehicle
 
 __all__ = [
     "PAPER_A",
     "PAPER_B",
     "CAVITATOR_READINGS",
     "FIN_READINGS",
+    "LINEARIZATION_POINTS",
+    "ENTRY_NAMES",
     "PrintedMatrix",
     "ReadingFit",
     "Identification",
     "identify",
     "agreeing_digits",
+    "matrices_at",
 ]
-
-
-class PrintedMatrix:
-    """A matrix as printed: values and their number of significant digits.
-
-    Parameters
-    ----------
-    rows : sequence of sequence of str
-        Entries as printed, e.g. ``[["-20.0072", "145.866"], ...]``.
-    """
-
-    def __init__(self, rows):
-        self.text = tuple(tuple(str(s) for s in row) for row in rows)
-        try:
-            self.values = np.array([[float(s) for s in row] for row in self.text])
-        except ValueError as exc:
-            raise ValueError(f"printed matrix entries must be numbers: {exc}") from None
-        if self.values.ndim != 2 or not np.all(np.isfinite(self.values)):
-            raise ValueError("printed matrix must be a finite 2-D array")
-        self.digits = np.array([[_sig_digits(s) for s in row] for row in self.text])
-
-    @classmethod
-    def from_values(cls, values) -> "PrintedMatrix":
-        """From floats, taking each entry's shortest repr as the printed text."""
-        arr = np.asarray(values, dtype=float)
-        return cls([[repr(float(v)) for v in row] for row in np.atleast_2d(arr)])
-
-
-def _sig_digits(text: str) -> int:
-    mant = text.strip().lstrip("+-").lower().split("e")[0].replace(".", "").lstrip("0")
-    return max(len(mant), 1)
-
-
-#: Printed state matrix (33) of [Cao2011].
-PAPER_A = PrintedMatrix([["-20.0072", "145.866"], ["248.057", "-271.07"]])
-#: Printed input matrix (34) of [Cao2011].
-PAPER_B = PrintedMatrix([["1240.45", "-638.177"], ["15379.5", "-775.382"]])
 
 #: Readings of eqs. (1)-(3) for the cavitator (see :mod:`supercav.hydro.surface`).
 CAVITATOR_READINGS = (
-    SurfaceReading(lift_sign=1, name="body-frame, -L cos (eq. 3)"),
-    SurfaceReading(lift_sign=-1, name="body-frame, +L cos (disk normal force)"),
+    dataclasses.replace(CAVITATOR_READING, deflection_sign=1),
+    dataclasses.replace(DISK_CAVITATOR_READING, deflection_sign=1),
     SurfaceReading(lift_sign=1, resolution_factor=1, name="printed (3), alpha_c local (deflected frame)"),
     SurfaceReading(lift_sign=1, incidence_factor=2, name="printed (3), alpha_c from (25)-(27)"),
 )
 #: Readings of eqs. (7)-(9) for the fins.
 FIN_READINGS = (
-    SurfaceReading(lift_sign=-1, name="body-frame, +L cos (eq. 9)"),
+    dataclasses.replace(FIN_READING, deflection_sign=1),
     SurfaceReading(lift_sign=1, name="body-frame, -L cos (as eq. 3)"),
     SurfaceReading(lift_sign=-1, drag_sign=-1, resolution_factor=1,
                    name="printed (9), alpha_f local (deflected frame)"),
     SurfaceReading(lift_sign=-1, drag_sign=-1, incidence_factor=2,
                    name="printed (9), alpha_f in the fin frame"),
 )
+#: Points of the expansion (18)-(32): the level-flight trim, or zero deflections and zero incidence.
+LINEARIZATION_POINTS = ("trim", "zero")
+#: What the expansion points are, for reports.
+POINT_DESCRIPTIONS = {
+    "trim": "the level-flight trim of eq. (14): w = q = theta = 0, deflections carrying the weight",
+    "zero": "zero deflections, zero incidence (w = q = theta = 0) at u0: the straight run expanded by hand",
+}
 
-ENTRY_NAMES = ("A11", "A12", "A21", "A22", "B11", "B12", "B21", "B22")
 
+def matrices_at(vehicle: Vehicle, op: OperatingPoint, at: str = "trim"):
+    """The 2-state ``(A, B)`` of (32) at the expansion point ``at`` (``"trim"`` or ``"zero"``).
 
-def agreeing_digits(model: float, printed: float, printed_digits: int) -> int:
-    """Leading significant digits of ``printed`` that ``model`` reproduces.
-
-    The largest ``d <= printed_digits`` with ``|model - printed| <= 0.5 * 10**(e - d + 1)``,
-    ``e = floor(log10|printed|)``: the model agrees to within half a unit of the
-    d-th significant digit.  0 when not even the first digit agrees.
-
-    Examples
-    --------
-    >>> agreeing_digits(-20.00781, -20.0072, 6)
-    4
-    >>> agreeing_digits(1.0, 1.0, 3)
-    3
+    Raises :class:`supercav.trim.TrimError` at ``"trim"`` when the vehicle has no level-flight trim.
     """
-    if printed == 0.0:
-        return printed_digits if model == 0.0 else 0
-    e = math.floor(math.log10(abs(printed)))
-    err = abs(model - printed)
-    d = 0
-    for k in range(1, printed_digits + 1):
-        if err <= 0.5 * 10.0 ** (e - k + 1) * (1 + 1e-12):
-            d = k
-    return d
+    model = PitchModel(vehicle, op)
+    if at == "trim":
+        lm = linearize(trim(model), states=PAPER_STATES)
+    elif at == "zero":
+        lm = linearize_about(model, model.pack(), np.zeros(2), states=PAPER_STATES)
+    else:
+        raise ValueError(f"linearization point must be one of {', '.join(LINEARIZATION_POINTS)}, got {at!r}")
+    return lm.A, lm.B
 
 
 @dataclass(frozen=True)
 class ReadingFit:
-    """Least-squares fit of the unknown parameters under one reading.
+    """Least-squares fit of the unknown parameters under one reading, at one point, over some entries.
 
     Attributes
     ----------
@@ -144,7 +115,8 @@ class ReadingFit:
         The readings, with the deflection senses chosen.
     self_consistent : bool
     ok : bool
-        False when no trim exists under this reading (then ``message`` says why).
+        False when the model cannot be evaluated (no trim under this reading at ``"trim"``;
+        ``message`` says why).
     params : dict
         ``mass_kg, pitch_inertia_kg_m2, cg_station_m, fin_immersed_area_m2`` (and
         ``fin_distance_m`` when fitted).
@@ -157,6 +129,14 @@ class ReadingFit:
     message : str
     vehicle : Vehicle or None
         The base vehicle with the fitted parameters and readings.
+    at : {"trim", "zero"}
+        Point of the expansion.
+    left_out : str or None
+        The entry left out of the fit (None: all eight fitted).
+    digits, printed_digits : tuple of int
+        Per entry: leading digits of the magnitude reproduced, digits printed.
+    half_units : tuple of float
+        Per entry: ``||model| - |printed||`` in half-units of the last printed digit.
     """
 
     cavitator: SurfaceReading
@@ -170,16 +150,36 @@ class ReadingFit:
     sign_mismatch: tuple
     message: str = ""
     vehicle: Vehicle | None = None
+    at: str = "trim"
+    left_out: str | None = None
+    digits: tuple = ()
+    printed_digits: tuple = ()
+    half_units: tuple = ()
+
+    @property
+    def fitted(self) -> np.ndarray:
+        """Mask of the entries in the fit."""
+        return np.array([n != self.left_out for n in ENTRY_NAMES])
+
+    @property
+    def n_full(self) -> int:
+        """Entries (of all eight) whose magnitude reproduces every printed digit."""
+        return int(sum(d == p for d, p in zip(self.digits, self.printed_digits))) if self.ok else 0
 
     @property
     def rms(self) -> float:
-        """RMS of the relative magnitude errors (inf when the reading has no trim)."""
-        return float(np.sqrt(np.mean(self.rel_error**2))) if self.ok else math.inf
+        """RMS of the relative magnitude errors of the fitted entries (inf when not evaluated)."""
+        return float(np.sqrt(np.mean(self.rel_error[self.fitted] ** 2))) if self.ok else math.inf
 
     @property
     def max_error(self) -> float:
-        """Largest relative magnitude error."""
-        return float(np.max(np.abs(self.rel_error))) if self.ok else math.inf
+        """Largest relative magnitude error of the fitted entries."""
+        return float(np.max(np.abs(self.rel_error[self.fitted]))) if self.ok else math.inf
+
+    @property
+    def rank_key(self) -> tuple:
+        """(not evaluated, sign mismatches, -entries to all printed digits, RMS): smaller is better."""
+        return (not self.ok, len(self.sign_mismatch), -self.n_full, self.rms)
 
 
 @dataclass(frozen=True)
@@ -189,20 +189,24 @@ class Identification:
     Attributes
     ----------
     best : ReadingFit
-        Best self-consistent reading (the preset's).
+        Best self-consistent fit (the preset's): reading, point and left-out entry.
     fits : list of ReadingFit
-        Every reading, best first (by number of sign mismatches, then RMS).
+        Every fit, best first (:attr:`ReadingFit.rank_key`).
     free_distance : ReadingFit
-        The best reading refitted with the fin-cavitator distance free as well
-        (a check on the known distance).
+        The best fit repeated with the fin-cavitator distance free as well (a check on the known distance).
     printed_A, printed_B : PrintedMatrix
     entries : list of dict
-        Per entry: ``name, printed, model, digits, printed_digits, sign_ok``.
+        Per entry of the best fit: ``name, printed, model, digits, printed_digits, sign_ok, half_units,
+        relative_error, fitted``.
     checks : dict
-        Reading-independent consistency checks of the printed matrices.
+        Reading-independent consistency checks of the printed matrices (:mod:`supercav.jobs.consistency`).
     vehicle : Vehicle
         Base vehicle with the identified parameters.
     op : OperatingPoint
+    outlier : dict or None
+        The entry the best fit leaves out, with its size and what the identity of A says about it.
+    search : dict
+        ``at`` and ``leave_out`` as requested.
     """
 
     best: ReadingFit
@@ -214,6 +218,8 @@ class Identification:
     checks: dict
     vehicle: Vehicle
     op: OperatingPoint
+    outlier: dict | None = None
+    search: dict = dataclasses.field(default_factory=dict)
 
     @property
     def A_digits(self) -> list:
@@ -226,6 +232,30 @@ class Identification:
     @property
     def sign_mismatch(self) -> list:
         return list(self.best.sign_mismatch)
+
+    @property
+    def n_full(self) -> int:
+        """Entries of the best fit reproduced to all their printed digits (magnitudes)."""
+        return self.best.n_full
+
+    @property
+    def at(self) -> str:
+        """Expansion point of the best fit."""
+        return self.best.at
+
+    @property
+    def mean_density_ratio(self) -> float:
+        """Identified mass over the water displaced by the hull [-]: cone over the forward third, cylinder aft
+        [DK2003], volume ``(7/9) pi R^2 L``."""
+        b = self.vehicle.body
+        return self.best.params["mass_kg"] / (self.vehicle.water.density * 7.0 / 9.0 * math.pi * b.radius**2 * b.length)
+
+    def leave_one_out(self, fit: ReadingFit | None = None) -> list:
+        """The fits of the same readings and point as ``fit`` (default: the best), none left out first."""
+        f = fit or self.best
+        same = [g for g in self.fits if g.cavitator.name == f.cavitator.name and g.fins.name == f.fins.name
+                and g.at == f.at]
+        return sorted(same, key=lambda g: -1 if g.left_out is None else ENTRY_NAMES.index(g.left_out))
 
 
 def _with_params(base: Vehicle, op: OperatingPoint, p, cav: SurfaceReading, fin: SurfaceReading,
@@ -243,11 +273,6 @@ def _with_params(base: Vehicle, op: OperatingPoint, p, cav: SurfaceReading, fin:
     )
 
 
-def _matrices(vehicle: Vehicle, op: OperatingPoint):
-    lm = linearize(trim(PitchModel(vehicle, op)), states=PAPER_STATES)
-    return lm.A, lm.B
-
-
 def _initial_guess(A: np.ndarray, B: np.ndarray, base: Vehicle, op: OperatingPoint) -> np.ndarray:
     """Closed-form first guess from the small-angle structure of B (any reading)."""
     qc = 0.5 * base.water.density * op.speed**2 * base.cavitator.drag_coefficient * (1 + op.sigma)
@@ -260,9 +285,12 @@ def _initial_guess(A: np.ndarray, B: np.ndarray, base: Vehicle, op: OperatingPoi
     return np.array([mass, mass * iy_m, cg, area])
 
 
-def _fit(A, B, base, op, cav, fin, free_distance=False) -> ReadingFit:
-    target = np.concatenate([np.abs(A).ravel(), np.abs(B).ravel()])
-    p0 = _initial_guess(A, B, base, op)
+def _fit(A: PrintedMatrix, B: PrintedMatrix, base, op, cav, fin, at="trim", left_out=None, free_distance=False,
+         p_start=None) -> ReadingFit:
+    a, b = A.values, B.values
+    target = np.concatenate([np.abs(a).ravel(), np.abs(b).ravel()])
+    mask = np.array([n != left_out for n in ENTRY_NAMES])
+    p0 = _initial_guess(a, b, base, op) if p_start is None else np.asarray(p_start[:4], dtype=float)
     if free_distance:
         p0 = np.append(p0, base.fins.distance)
     lo = np.array([1e-9, 1e-12, base.cavitator.station + 1e-6, 1e-12] + ([1e-3] if free_distance else []))
@@ -270,33 +298,33 @@ def _fit(A, B, base, op, cav, fin, free_distance=False) -> ReadingFit:
                   + ([base.body.length - base.cavitator.station] if free_distance else []))
     p0 = np.clip(p0, lo * (1 + 1e-9), hi)  # inside the bounds: a first guess, not a result
     penalty = np.full(8, 10.0)
+    sc = cav.self_consistent and fin.self_consistent
 
     def resid(p):
         try:
             veh = _with_params(base, op, p, cav, fin, p[4] if free_distance else None)
-            Am, Bm = _matrices(veh, op)
+            Am, Bm = matrices_at(veh, op, at)
         except (TrimError, ValueError):
             return penalty
         return (np.concatenate([np.abs(Am).ravel(), np.abs(Bm).ravel()]) - target) / target
 
-    r0 = resid(p0)
-    if r0 is penalty:
-        return ReadingFit(cav, fin, cav.self_consistent and fin.self_consistent, False, {}, None, None,
-                          None, (), "no trim exists under this reading at the first guess")
-    sol = least_squares(resid, p0, bounds=(lo, hi), x_scale=np.abs(p0), xtol=1e-15, ftol=1e-15,
-                        gtol=1e-15, max_nfev=400)
+    failed = dict(self_consistent=sc, ok=False, params={}, A=None, B=None, rel_error=None, sign_mismatch=(),
+                  at=at, left_out=left_out)
+    if resid(p0) is penalty:
+        return ReadingFit(cav, fin, message="no trim exists under this reading at the first guess", **failed)
+    sol = least_squares(lambda p: resid(p)[mask], p0, bounds=(lo, hi), x_scale=np.abs(p0), xtol=1e-15,
+                        ftol=1e-15, gtol=1e-15, max_nfev=400)
     p = sol.x
     veh = _with_params(base, op, p, cav, fin, p[4] if free_distance else None)
     try:
-        Am, Bm = _matrices(veh, op)
+        Am, Bm = matrices_at(veh, op, at)
     except (TrimError, ValueError) as exc:
-        return ReadingFit(cav, fin, cav.self_consistent and fin.self_consistent, False, {}, None, None,
-                          None, (), f"no trim exists under this reading: {exc}")
+        return ReadingFit(cav, fin, message=f"no trim exists under this reading: {exc}", **failed)
     # choose the deflection senses: fewest sign mismatches per column, ties -> upward force for +delta
     readings = []
     for col, rd in ((0, cav), (1, fin)):
-        mism_plus = int(np.sum(np.sign(Bm[:, col]) != np.sign(B[:, col])))
-        mism_minus = int(np.sum(np.sign(-Bm[:, col]) != np.sign(B[:, col])))
+        mism_plus = int(np.sum(np.sign(Bm[:, col]) != np.sign(b[:, col])))
+        mism_minus = int(np.sum(np.sign(-Bm[:, col]) != np.sign(b[:, col])))
         upward_plus = Bm[0, col] < 0  # d(w_dot)/d(delta) < 0: upward force for +delta
         flip = mism_minus < mism_plus or (mism_minus == mism_plus and not upward_plus)
         if flip:
@@ -305,67 +333,38 @@ def _fit(A, B, base, op, cav, fin, free_distance=False) -> ReadingFit:
     cav, fin = readings
     veh = dataclasses.replace(veh, cavitator_reading=cav, fin_reading=fin)
     model = np.concatenate([Am.ravel(), Bm.ravel()])
-    printed = np.concatenate([A.ravel(), B.ravel()])
-    mism = tuple(n for n, a, b in zip(ENTRY_NAMES, model, printed) if np.sign(a) != np.sign(b))
+    printed = np.concatenate([a.ravel(), b.ravel()])
+    ndig = np.concatenate([A.digits.ravel(), B.digits.ravel()]).astype(int)
+    mism = tuple(n for n, x, y in zip(ENTRY_NAMES, model, printed) if np.sign(x) != np.sign(y))
     params = {"mass_kg": p[0], "pitch_inertia_kg_m2": p[1], "cg_station_m": p[2], "fin_immersed_area_m2": p[3]}
     if free_distance:
         params["fin_distance_m"] = p[4]
-    fit = ReadingFit(cav, fin, cav.self_consistent and fin.self_consistent, True,
-                     {k: float(v) for k, v in params.items()}, Am, Bm,
-                     (np.abs(model) - np.abs(printed)) / np.abs(printed), mism, vehicle=veh)
-    return fit
+    return ReadingFit(cav, fin, sc, True, {k: float(v) for k, v in params.items()}, Am, Bm,
+                      (np.abs(model) - np.abs(printed)) / np.abs(printed), mism, vehicle=veh, at=at,
+                      left_out=left_out,
+                      digits=tuple(agreeing_digits(abs(x), abs(y), int(n)) for x, y, n in zip(model, printed, ndig)),
+                      printed_digits=tuple(int(n) for n in ndig),
+                      half_units=tuple(half_units(abs(x), abs(y), int(n)) for x, y, n in zip(model, printed, ndig)))
 
 
-def _checks(A: PrintedMatrix, B: PrintedMatrix, u0: float, distance: float) -> dict:
-    """Reading-independent consistency checks of printed (A, B); see the module docstring."""
+def _start(fit: ReadingFit) -> list:
+    return [fit.params[k] for k in ("mass_kg", "pitch_inertia_kg_m2", "cg_station_m", "fin_immersed_area_m2")]
 
-    def identity(a, b):
-        r1, r2 = abs(b[1, 0] / b[0, 0]), abs(b[1, 1] / b[0, 1])
-        k = distance / (r1 + r2)  # I_y / m
-        xc, xf = r1 * k, -r2 * k
-        terms = np.array([xc * xf * a[0, 0], (xc + xf) * (a[0, 1] - u0), k * a[1, 1]])
-        return terms.sum(), np.abs(terms).sum(), (a[1, 0] * k - (a[0, 1] - u0))
 
-    a, b = A.values, B.values
-    res, size, kin = identity(a, b)
-    # linear bound of the same residuals from rounding every printed entry by half a unit
-    # of its last digit
-    half = []
-    for M in (A, B):
-        e = np.floor(np.log10(np.abs(M.values)))
-        half.append(0.5 * 10.0 ** (e - M.digits + 1))
-    bound = np.zeros(2)
-    for which, M in enumerate((a, b)):
-        for i, j in itertools.product(range(2), range(2)):
-            d = half[which][i, j]
-            a2, b2 = a.copy(), b.copy()
-            (a2 if which == 0 else b2)[i, j] += d
-            r2, _, k2 = identity(a2, b2)
-            bound += np.abs([r2 - res, k2 - kin])
-    return {
-        "cavitator_force_moment_sign": {
-            "B11": float(b[0, 0]), "B21": float(b[1, 0]),
-            "consistent": bool(b[0, 0] * b[1, 0] < 0),
-            "statement": "a force at the cavitator, ahead of the CG, and its moment about the CG have "
-                         "opposite signs (M = -x_c F_z with x_c > 0), so B11 and B21 must differ in sign",
-        },
-        "fin_force_moment_sign": {
-            "B12": float(b[0, 1]), "B22": float(b[1, 1]),
-            "consistent": bool(b[0, 1] * b[1, 1] > 0),
-        },
-        "A_identity": {
-            "formula": "x_c x_f A11 + (x_c + x_f)(A12 - u0) + (I_y/m) A22 = 0, stations and I_y/m from B",
-            "relative_residual": float(res / size),
-            "rounding_bound": float(bound[0] / size),
-            "consistent": bool(abs(res) <= bound[0]),
-        },
-        "kinematic_identity": {
-            "formula": "(I_y/m) A21 = A12 - u0 (dM/dw = dF/dq)",
-            "relative_residual": float(kin / abs(a[0, 1] - u0)),
-            "rounding_bound": float(bound[1] / abs(a[0, 1] - u0)),
-            "consistent": bool(abs(kin) <= bound[1]),
-        },
-    }
+def _outlier(best: ReadingFit, checks: dict) -> dict | None:
+    if best.left_out is None:
+        return None
+    i = ENTRY_NAMES.index(best.left_out)
+    model = float(np.concatenate([best.A.ravel(), best.B.ravel()])[i])
+    implied = checks["A_identity"]["implied"]
+    out = {"entry": best.left_out, "model": model, "half_units": best.half_units[i],
+           "relative": float(best.rel_error[i]), "digits": best.digits[i], "printed_digits": best.printed_digits[i],
+           "others_full": int(sum(d == p for k, (d, p) in enumerate(zip(best.digits, best.printed_digits)) if k != i)),
+           "identity": {k: dict(v) for k, v in implied.items()}}
+    if best.left_out in implied:
+        out["identity_value"] = implied[best.left_out]["value"]
+        out["identity_half_units"] = implied[best.left_out]["half_units"]
+    return out
 
 
 def identify(
@@ -376,6 +375,8 @@ def identify(
     *,
     cavitator_readings=CAVITATOR_READINGS,
     fin_readings=FIN_READINGS,
+    at: str = "both",
+    leave_out: str = "auto",
 ) -> Identification:
     """Fit mass, pitch inertia, CG station and immersed fin area to printed (A, B).
 
@@ -391,6 +392,12 @@ def identify(
         paper's (33)-(34).
     cavitator_readings, fin_readings : sequence of SurfaceReading
         Readings to try (all pairs).
+    at : {"both", "trim", "zero"}
+        Expansion points to search (:data:`LINEARIZATION_POINTS`).
+    leave_out : {"auto", "none"} or entry name
+        ``"auto"``: beside the fit of all eight entries, the self-consistent readings are fitted
+        leaving each entry out in turn; ``"none"``: all eight always; ``"A22"`` etc.: that entry
+        out of every fit of a self-consistent reading.
 
     Returns
     -------
@@ -400,7 +407,8 @@ def identify(
     -----
     Only the immersed fin area of eq. (6) is identifiable, not the fin chord
     and span separately; the fitted vehicle keeps the base chord and sets the
-    span to give that area.
+    span to give that area.  Entries and readings that the search leaves out
+    are reported, never dropped: every fit is in ``fits``.
 
     Examples
     --------
@@ -411,24 +419,44 @@ def identify(
         raise ValueError(f"identify expects 2x2 A and B, got {A.values.shape} and {B.values.shape}")
     if np.any(A.values == 0) or np.any(B.values == 0):
         raise ValueError("identify: the printed A and B must have no zero entries (relative errors)")
-    fits = [_fit(A.values, B.values, base, op, c, f) for c in cavitator_readings for f in fin_readings]
-    fits.sort(key=lambda f: (not f.ok, len(f.sign_mismatch), f.rms))
-    consistent = [f for f in fits if f.ok and f.self_consistent]
+    points = LINEARIZATION_POINTS if at == "both" else (at,)
+    if any(p not in LINEARIZATION_POINTS for p in points):
+        raise ValueError(f"identify: at must be both, {' or '.join(LINEARIZATION_POINTS)}; got {at!r}")
+    if leave_out not in ("auto", "none") + ENTRY_NAMES:
+        raise ValueError(f"identify: leave_out must be auto, none or one of {', '.join(ENTRY_NAMES)}; "
+                         f"got {leave_out!r}")
+    fits = [_fit(A, B, base, op, c, f, pt) for c in cavitator_readings for f in fin_readings for pt in points]
+    wholes = [g for g in fits if g.ok and g.self_consistent]
+    if leave_out != "none" and wholes:
+        # leaving an entry out changes no sign (the signs are those of the reading, whatever the parameters), so
+        # only the self-consistent readings with the fewest sign mismatches can become the best
+        fewest = min(len(g.sign_mismatch) for g in wholes)
+        names = ENTRY_NAMES if leave_out == "auto" else (leave_out,)
+        loo = [_fit(A, B, base, op, g.cavitator, g.fins, g.at, left_out=name, p_start=_start(g))
+               for g in wholes if len(g.sign_mismatch) == fewest for name in names]
+        if leave_out != "auto":  # that entry out of every fit of the candidates
+            out = {id(g) for g in wholes if len(g.sign_mismatch) == fewest}
+            fits = [g for g in fits if id(g) not in out]
+        fits += loo
+    fits.sort(key=lambda g: g.rank_key)
+    consistent = [g for g in fits if g.ok and g.self_consistent]
     if not consistent:
         raise ValueError("identify: no self-consistent reading admits a trim for these matrices")
     best = consistent[0]
-    free = _fit(A.values, B.values, base, op, best.cavitator, best.fins, free_distance=True)
+    free = _fit(A, B, base, op, best.cavitator, best.fins, best.at, left_out=best.left_out, free_distance=True,
+                p_start=_start(best))
     model = np.concatenate([best.A.ravel(), best.B.ravel()])
     printed = np.concatenate([A.values.ravel(), B.values.ravel()])
-    ndig = np.concatenate([A.digits.ravel(), B.digits.ravel()])
     entries = []
-    for name, mv, pv, nd in zip(ENTRY_NAMES, model, printed, ndig):
-        sign_ok = bool(np.sign(mv) == np.sign(pv))
+    for k, (name, mv, pv) in enumerate(zip(ENTRY_NAMES, model, printed)):
         entries.append({
-            "name": name, "printed": float(pv), "model": float(mv), "printed_digits": int(nd),
+            "name": name, "printed": float(pv), "model": float(mv), "printed_digits": best.printed_digits[k],
             # a wrong sign is reported separately; the digits are those of the magnitude
-            "digits": agreeing_digits(abs(mv), abs(pv), int(nd)), "sign_ok": sign_ok,
+            "digits": best.digits[k], "sign_ok": bool(np.sign(mv) == np.sign(pv)),
+            "half_units": best.half_units[k], "relative_error": float(best.rel_error[k]),
+            "fitted": name != best.left_out,
         })
+    checks = printed_consistency(A, B, op.speed, base.fins.distance)
     return Identification(best=best, fits=fits, free_distance=free, printed_A=A, printed_B=B,
-                          entries=entries, checks=_checks(A, B, op.speed, base.fins.distance),
-                          vehicle=best.vehicle, op=op)
+                          entries=entries, checks=checks, vehicle=best.vehicle, op=op,
+                          outlier=_outlier(best, checks), search={"at": at, "leave_out": leave_out})

@@ -57,7 +57,8 @@ True
 from supercav.simulate.closedloop._grid import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, RK4_LAMBDA_DT, RK4_STABILITY,
                                                default_step, step_nodes)
 from supercav.simulate.closedloop.integrate import simulate_closed_loop
-from supercav.simulate.closedloop.limitcycle import LimitCycle, LimitCycleSearch, detect_limit_cycle, find_limit_cycle
+from supercav.simulate.closedloop.limitcycle import (LimitCycle, LimitCycleSearch, TailSlaps, detect_limit_cycle,
+                                                    find_limit_cycle, tail_slaps)
 from supercav.simulate.closedloop.policies import (ConstantPolicy, LinearStateFeedback, constant_policy, gain_product,
                                                    linear_state_feedback, zero_policy)
 from supercav.simulate.closedloop.spec import (Actuator, ClosedLoopModel, DelayedModel, SaturationSummary,
@@ -68,6 +69,6 @@ __all__ = [
     "simulate_closed_loop", "SimulationSpec", "Actuator", "TimeResponse", "SaturationSummary",
     "ClosedLoopModel", "DelayedModel", "linear_state_feedback", "LinearStateFeedback",
     "constant_policy", "zero_policy", "ConstantPolicy", "gain_product", "detect_limit_cycle",
-    "find_limit_cycle", "LimitCycle", "LimitCycleSearch", "step_nodes", "default_step", "RK4_LAMBDA_DT",
-    "RK4_STABILITY", "DT_GROWTH", "DT_MAX_FACTOR", "HOLD_STEPS",
+    "find_limit_cycle", "LimitCycle", "LimitCycleSearch", "TailSlaps", "tail_slaps", "step_nodes", "default_step",
+    "RK4_LAMBDA_DT", "RK4_STABILITY", "DT_GROWTH", "DT_MAX_FACTOR", "HOLD_STEPS",
 ]

@@ -7,6 +7,12 @@ periods between crossings (or between every second or third crossing, for an
 orbit that crosses several times per period) agree within ``rtol`` and the
 peak-to-peak amplitude of the signal does not drift by more than ``rtol``
 across the cycles, which rejects decaying and growing oscillations.
+
+With a planing output the orbit's wall contacts are analysed as well (:class:`TailSlaps`).  The
+orbit found from ``w`` is the slow envelope (porpoising) of the motion; within each of its wall
+episodes the tail may strike the same wall several times in quick succession, which is what the
+literature calls tail slap.  Both are reported: the envelope period, and the slaps per episode, their
+frequency and contact durations.
 """
 
 from __future__ import annotations
@@ -17,7 +23,48 @@ import numpy as np
 
 from supercav.simulate.response import TimeResponse
 
-__all__ = ["LimitCycle", "LimitCycleSearch", "find_limit_cycle", "detect_limit_cycle"]
+__all__ = ["LimitCycle", "LimitCycleSearch", "TailSlaps", "find_limit_cycle", "detect_limit_cycle",
+           "tail_slaps"]
+
+
+@dataclass(frozen=True)
+class TailSlaps:
+    """The wall contacts of a periodic orbit, grouped into wall episodes.
+
+    A contact is an interval with a nonzero planing output (its ends refined by the located
+    switching events); consecutive contacts belong to one episode while they are on the same wall
+    (the sign of the planing force) and less than a quarter of the envelope period apart.
+
+    Attributes
+    ----------
+    n_contacts, n_episodes : int
+        Contacts and whole episodes inside the orbit's window.
+    slaps_per_episode : float
+        Mean number of contacts per episode.
+    slaps_range : tuple of int
+        Fewest and most contacts in one episode.
+    slap_frequency : float or None
+        Contacts per second within an episode [Hz]: the mean over episodes of ``(n - 1)`` over the time
+        from the first to the last contact start; None when no episode has two contacts.
+    slap_interval : float or None
+        ``1 / slap_frequency`` [s].
+    contact_duration : tuple of float
+        Shortest, mean and longest contact [s].
+    episode_duration : float
+        Mean time from the first contact start to the last contact end of an episode [s].
+    walls : tuple of int
+        The wall of each episode: the sign of its planing force (+1 or -1).
+    """
+
+    n_contacts: int
+    n_episodes: int
+    slaps_per_episode: float
+    slaps_range: tuple
+    slap_frequency: float | None
+    slap_interval: float | None
+    contact_duration: tuple
+    episode_duration: float
+    walls: tuple
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +100,8 @@ class LimitCycle:
         refined with the located switching events when there are any.
     peak_planing_force : float or None
         Largest ``|planing output|`` over the window [output units, N].
+    slaps : TailSlaps or None
+        The wall contacts within the window, by episode (None without planing output or contact).
     """
 
     signal: str
@@ -69,6 +118,7 @@ class LimitCycle:
     planing_output: str | None
     planing_fraction: float | None
     peak_planing_force: float | None
+    slaps: TailSlaps | None = None
 
 
 @dataclass(frozen=True)
@@ -225,15 +275,83 @@ def _metrics(result, signal, marks, period, p_spread, a_spread, planing_output, 
     mean = {nm: float(np.sum(0.5 * wts * (result.x[win, i][1:] + result.x[win, i][:-1])) / (tw[-1] - tw[0]))
             for i, nm in enumerate(result.state_names)}
     dptp = {nm: float(np.ptp(result.u[win, i])) for i, nm in enumerate(result.input_names)}
-    frac = peak = None
+    frac = peak = slaps = None
     if planing_output is not None:
         o = contact_all[win]
         frac = _planing_fraction(tw, o != 0.0, result.events.get("switching", ()), t0, t1)
         peak = float(np.max(np.abs(o)))
+        slaps = tail_slaps(result.t, contact_all, result.events.get("switching", ()), t0, t1, period)
     return LimitCycle(signal=signal, period=period, frequency=1.0 / period, n_cycles=int(marks.size - 1),
                       t_start=t0, t_end=t1, period_spread=p_spread, amplitude_spread=a_spread,
                       peak_to_peak=ptp, mean=mean, deflection_peak_to_peak=dptp,
-                      planing_output=planing_output, planing_fraction=frac, peak_planing_force=peak)
+                      planing_output=planing_output, planing_fraction=frac, peak_planing_force=peak,
+                      slaps=slaps)
+
+
+def _contacts(t, force, events):
+    """Contact intervals ``(start, end, wall)`` of a planing output; ends at the located events."""
+    on = force != 0.0
+    ev = np.sort(np.asarray(list(events), dtype=float))
+
+    def edge(i):  # the transition between samples i and i + 1
+        k = int(np.searchsorted(ev, t[i], side="left"))
+        return float(ev[k]) if k < ev.size and ev[k] <= t[i + 1] else float(0.5 * (t[i] + t[i + 1]))
+
+    d = np.diff(on.astype(np.int8))
+    ups, downs = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]
+    out = []
+    for i in ups:
+        later = downs[downs > i]
+        if later.size == 0:
+            break  # still in contact at the end of the run
+        j = int(later[0])
+        seg = force[i + 1:j + 1]
+        out.append((edge(i), edge(j), int(np.sign(seg[np.argmax(np.abs(seg))]))))
+    return out
+
+
+def tail_slaps(t, force, events, t0: float, t1: float, period: float) -> TailSlaps | None:
+    """Group the wall contacts inside ``[t0, t1]`` into episodes (see :class:`TailSlaps`).
+
+    Parameters
+    ----------
+    t : ndarray
+        Record times [s].
+    force : ndarray
+        Planing output at those times (nonzero in contact) [N].
+    events : sequence of float
+        Located contact switching times [s].
+    t0, t1 : float
+        Window [s] (whole envelope cycles); only episodes entirely inside it count.
+    period : float
+        Envelope period [s]: contacts more than a quarter of it apart start a new episode.
+
+    Returns
+    -------
+    TailSlaps or None
+        None when no whole episode lies in the window.
+    """
+    contacts = [c for c in _contacts(np.asarray(t, float), np.asarray(force, float), events)]
+    episodes = []
+    for c in contacts:
+        if episodes and episodes[-1][-1][2] == c[2] and c[0] - episodes[-1][-1][1] < 0.25 * period:
+            episodes[-1].append(c)
+        else:
+            episodes.append([c])
+    # whole episodes only: inside the window, and not cut by the start or the end of the record
+    episodes = [e for e in episodes if e[0][0] >= t0 and e[-1][1] <= t1]
+    if not episodes:
+        return None
+    counts = np.array([len(e) for e in episodes])
+    freqs = [(len(e) - 1) / (e[-1][0] - e[0][0]) for e in episodes if len(e) > 1 and e[-1][0] > e[0][0]]
+    dur = np.array([c[1] - c[0] for e in episodes for c in e])
+    f = float(np.mean(freqs)) if freqs else None
+    return TailSlaps(n_contacts=int(counts.sum()), n_episodes=len(episodes), slaps_per_episode=float(counts.mean()),
+                     slaps_range=(int(counts.min()), int(counts.max())), slap_frequency=f,
+                     slap_interval=None if f is None else 1.0 / f,
+                     contact_duration=(float(dur.min()), float(dur.mean()), float(dur.max())),
+                     episode_duration=float(np.mean([e[-1][1] - e[0][0] for e in episodes])),
+                     walls=tuple(e[0][2] for e in episodes))
 
 
 def detect_limit_cycle(result: TimeResponse, signal: str = "w", *, planing_output: str | None = None,
