@@ -88,7 +88,7 @@ BASE = EXAMPLE.read_text()
     (lambda s: s.replace("sigma = 0.02", "sigma = -0.02"), "sigma must be > 0"),
     (lambda s: s.replace("[cavitator]\nradius = 0.0191", "[cavitator]\nradius = 0.07"), "smaller than the body"),
     (lambda s: s.replace("speed = 124.0", "speed = nan"), "finite"),
-    (lambda s: s.replace("span = 0.07399475320667782", "span = 0.03"), "not controllable by the fins"),
+    (lambda s: s.replace("span = 0.07398876792577862", "span = 0.03"), "not controllable by the fins"),
     (lambda s: s.replace("[-6136.991, -6939.319]", "[-6136.991, -6000.0]"), "conjugate pairs"),
     (lambda s: s.replace("[[-6136.991, 6939.319], [-6136.991, -6939.319]]", "[[-5.0, 0.0]]"), "1 given for 2 feedback states"),
     (lambda s: s + "[[", "malformed TOML"),

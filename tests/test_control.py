@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from supercav.control import controllability, normal_form_poles, place
-from supercav.jobs.identify import PAPER_A, PAPER_B
-from supercav.jobs.reproduce import PAPER_K, decimals_match
+from reference import cao2011
+from supercav.jobs.reproduce import decimals_match
 
-A, B = PAPER_A.values, PAPER_B.values
+A, B = np.array(cao2011.values(cao2011.A33)), np.array(cao2011.values(cao2011.B34))  # [Cao2011, eqs. 33-34]
+PAPER_K = np.array(cao2011.values(cao2011.K37))  # [Cao2011, eq. 37]
 
 
 def test_eq37_reproduced_to_its_printed_decimals():

@@ -15,13 +15,15 @@ from supercav.io.cli import main
 from supercav.io.config import dumps_schedule, load_config
 from supercav.jobs.hardware import hardware_study
 from supercav.jobs.montecarlo import nominal_controller
-from supercav.jobs.reproduce import PAPER_K
+from reference import cao2011
 from supercav.jobs.simulate import SimulationWarning, run_simulation
 from supercav.jobs.spec import SimulationSettings
 from supercav.linearize import linearize
 from supercav.simulate.closedloop import Actuator
 from supercav.trim import trim
 from supercav.vehicle import preset
+
+PAPER_K = np.array(cao2011.values(cao2011.K37))  # [Cao2011, eq. 37]
 
 ROOT = Path(__file__).resolve().parents[1]
 DK_EXAMPLE = ROOT / "examples" / "dk2003.toml"

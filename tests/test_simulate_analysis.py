@@ -7,11 +7,11 @@ import pytest
 
 from supercav.control.analysis import closed_loop_steps, open_loop, time_unit
 from supercav.simulate.metrics import MEANINGFUL_FINAL_FRACTION, exact_step_info, step_info
-from supercav.jobs.identify import PAPER_A, PAPER_B
-from supercav.jobs.reproduce import PAPER_K
+from reference import cao2011
 from supercav.simulate.linear import first_crossing, step_response
 
-A, B = PAPER_A.values, PAPER_B.values
+A, B = np.array(cao2011.values(cao2011.A33)), np.array(cao2011.values(cao2011.B34))  # [Cao2011, eqs. 33-34]
+PAPER_K = np.array(cao2011.values(cao2011.K37))  # [Cao2011, eq. 37]
 U = np.radians([1.0, 1.0])
 
 

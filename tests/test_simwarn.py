@@ -21,11 +21,14 @@ from supercav.io.report_hardware import hardware_markdown
 from supercav.io.report_simulate import simulation_results
 from supercav.jobs import runcheck
 from supercav.jobs.hardware import hardware_study
-from supercav.jobs.reproduce import PAPER_K, reproduce
+from reference import cao2011
+from supercav.jobs.reproduce import reproduce
 from supercav.jobs.simulate import SimulationWarning, run_simulation
 from supercav.simulate.closedloop import RK4_STABILITY, Actuator
 from supercav.trim import MAX_TRIM_DEFLECTION
 from supercav.vehicle import preset
+
+PAPER_K = np.array(cao2011.values(cao2011.K37))  # [Cao2011, eq. 37]
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = {"paper": ROOT / "examples" / "paper.toml", "dk2003": ROOT / "examples" / "dk2003.toml"}

@@ -228,7 +228,7 @@ def reproduce_markdown(rep: Reproduction) -> str:
           "Z. Cao, *Control of Supercavitating Vehicles Based on Robust Pole Allocation Methodology*, "
           "Modern Applied Science 5(2), 2011. Printed values are eqs. (33), (34), (37); every computed value "
           "comes from the physical model of eqs. (1)-(13) linearized as in (18)-(32).", ""]
-    L += identification_markdown(ident, tp, pre.config.op)
+    L += identification_markdown(ident, tp, pre.config.op, v)
     L += agreement_markdown(ident, pre.model.A, pre.model.B, tp)
     an, nu = pre.model, pre.model_numeric
     rel = np.max(np.abs(an.A - nu.A)) / np.max(np.abs(an.A))

@@ -76,9 +76,9 @@ def identification_results(ident, own_A, own_B) -> dict:
     return {"identified": identified, "agreement": agreement}
 
 
-def identification_markdown(ident, tp, op) -> list:
-    """Sections 1 and 2 of the reproduce report."""
-    best, v = ident.best, ident.vehicle
+def identification_markdown(ident, tp, op, v) -> list:
+    """Section 1 of the reproduce report (``v``: the vehicle whose known geometry the fit used)."""
+    best = ident.best
     dk = MassProperties.from_geometry(v.body, DK_DENSITY_RATIO, v.water)
     L = ["## 1. Identified parameters", "",
          "The paper does not print the mass, pitch inertia, CG station or immersed fin area. They are fitted "

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from supercav.hydro.cavity import BenchmarkCavity, vapour_cavitation_number
 from supercav.io.files import atomic_write_text
 from supercav.io.plotting import plot_side_view, plot_time_histories
 from supercav.io.report import _c, _g, _matrix, jsonable
@@ -37,7 +38,19 @@ def snapshot_times(job) -> list:
     return [float(t) for t in np.linspace(r.t[0], r.t[-1], 3)]
 
 
-def _limit_cycle_block(lc) -> dict:
+def _slaps_block(c, transit: float) -> dict | None:
+    s = c.slaps
+    if s is None:
+        return None
+    return {"contacts": s.n_contacts, "episodes": s.n_episodes, "slaps_per_episode": s.slaps_per_episode,
+            "slaps_range": list(s.slaps_range), "slap_frequency_hz": s.slap_frequency,
+            "slap_interval_s": s.slap_interval, "contact_duration_s": {
+                "min": s.contact_duration[0], "mean": s.contact_duration[1], "max": s.contact_duration[2]},
+            "episode_duration_s": s.episode_duration, "walls": list(s.walls), "transit_time_s": transit,
+            "slap_interval_over_transit": None if s.slap_interval is None else s.slap_interval / transit}
+
+
+def _limit_cycle_block(lc, transit: float) -> dict:
     c = lc.cycle
     if c is None:
         return {"found": False, "reason": lc.reason}
@@ -45,7 +58,12 @@ def _limit_cycle_block(lc) -> dict:
             "n_cycles": c.n_cycles, "window_s": [c.t_start, c.t_end], "peak_to_peak": c.peak_to_peak,
             "mean": c.mean, "deflection_peak_to_peak_rad": c.deflection_peak_to_peak,
             "planing_fraction": c.planing_fraction, "peak_planing_force_N": c.peak_planing_force,
-            "period_spread": c.period_spread}
+            "period_spread": c.period_spread, "envelope_period_s": c.period, "slaps": _slaps_block(c, transit)}
+
+
+def _transit(tp) -> float:
+    """Time the flow takes from the cavitator to the transom, ``L_t / V`` [s]."""
+    return float(tp.model.vehicle.transom_distance / tp.model.op.speed)
 
 
 def simulation_results(job) -> dict:
@@ -80,7 +98,10 @@ def simulation_results(job) -> dict:
                        "peak_deviation_from_trim": peak, "final_state": r.x[-1],
                        "peak_planing_force_N": float(np.max(np.abs(r.outputs["planing_force_N"])))
                        if "planing_force_N" in r.outputs else None},
-        "limit_cycle": _limit_cycle_block(job.limit_cycle),
+        "limit_cycle": _limit_cycle_block(job.limit_cycle, _transit(tp)),
+        "cavity": {"vapour_sigma_at_surface": vapour_cavitation_number(tp.model.op.speed, tp.model.vehicle.water.density),
+                   "ventilated": bool(tp.model.op.sigma < vapour_cavitation_number(
+                       tp.model.op.speed, tp.model.vehicle.water.density))},
         "actuators": _actuator_block(job.actuators, tp.model.input_names),
         "run_check": job.check.as_dict() if job.check is not None else None,
         "step_check": _step_check_block(job.step_check),
@@ -196,15 +217,52 @@ def simulation_markdown(job, results: dict) -> str:
         L += ["### Warnings", ""] + [f"- {w}." for w in results["warnings"]] + [""]
     L += ["## Tail slap", ""]
     if lc["found"]:
-        L += [f"Periodic orbit: period {lc['period_s']:.4g} s ({lc['frequency_hz']:.3g} Hz) over {lc['n_cycles']} "
-              f"cycles; peak-to-peak w = {lc['peak_to_peak']['w']:.3g} m/s, q = "
-              f"{math.degrees(lc['peak_to_peak']['q']):.3g} deg/s; planing "
+        pairs = [z for z in np.asarray(d.poles, dtype=complex) if z.imag > 0]
+        osc = ("" if not pairs else " (the linear closed loop's oscillatory pole" + ("s " if len(pairs) > 1 else " ")
+               + ", ".join(f"{_c(z, 4)} rad/s, period {2 * math.pi / z.imag:.3g} s" for z in pairs) + ")")
+        L += [f"Periodic orbit: envelope period {lc['period_s']:.4g} s ({lc['frequency_hz']:.3g} Hz) over "
+              f"{lc['n_cycles']} cycles, the slow porpoising of the vehicle under its controller{osc}; peak-to-peak w = "
+              f"{lc['peak_to_peak']['w']:.3g} m/s, q = {math.degrees(lc['peak_to_peak']['q']):.3g} deg/s; planing "
               f"{100 * (lc['planing_fraction'] or 0):.3g} % of the time, peak planing force "
               f"{_g(lc['peak_planing_force_N'], 4)} N.", ""]
+        L += _slaps_sentences(lc["slaps"], tp.model.vehicle.components.cavity_memory)
+        if isinstance(tp.model.vehicle.cavity, BenchmarkCavity):
+            L += ["Provenance: this orbit is this package's finding, with the controller of this configuration, on "
+                  "the Dzielski-Kurdila benchmark as reconstructed here (docs/benchmark.md); no published value is "
+                  "reproduced.", ""]
     else:
         L += [f"No periodic orbit: {lc['reason']}.", ""]
+    cav = results["cavity"]
+    if cav["ventilated"]:
+        L += [f"Cavity: sigma = {tp.model.op.sigma:g} at {tp.model.op.speed:g} m/s is below (p_atm - p_v)/(rho V^2/2) = "
+              f"{cav['vapour_sigma_at_surface']:.4f} even at the surface: a ventilated cavity (gas fed into it), "
+              "whose pressure the model takes as given.", ""]
     L += ["![time histories](time_histories.png)", "", "![side view](side_view.png)", ""]
     return "\n".join(L)
+
+
+def _slaps_sentences(s, memory: bool) -> list:
+    """Slaps per wall episode, their frequency and contact durations, against the transit time L/V."""
+    if s is None:
+        return ["No whole wall episode inside the orbit's window.", ""]
+    d = s["contact_duration_s"]
+    rng = (f"{s['slaps_range'][0]}" if s["slaps_range"][0] == s["slaps_range"][1]
+           else f"{s['slaps_range'][0]}-{s['slaps_range'][1]}")
+    L = [f"Within each wall episode ({s['episodes']} whole episodes, on alternate walls"
+         if len(set(s["walls"])) > 1 else f"Within each wall episode ({s['episodes']} whole episodes, one wall"]
+    L[0] += (f") the tail slaps {rng} times (mean {s['slaps_per_episode']:.3g})"
+             + (f" at {s['slap_frequency_hz']:.3g} Hz (one slap every {1e3 * s['slap_interval_s']:.3g} ms)"
+                if s["slap_frequency_hz"] else "")
+             + f"; contacts last {1e3 * d['min']:.3g}-{1e3 * d['max']:.3g} ms (mean {1e3 * d['mean']:.3g} ms), an "
+             f"episode {1e3 * s['episode_duration_s']:.3g} ms: this is what the literature calls tail slap.")
+    if s["slap_interval_s"]:
+        ratio = s["slap_interval_over_transit"]
+        L[0] += (f" The slap interval is {ratio:.2g} times the transit time L/V = {1e3 * s['transit_time_s']:.3g} ms"
+                 + (": the cavity section at the transom is the one the cavitator formed L/V earlier "
+                    "(cavity_memory = true)." if memory else
+                    ", where the memory-less cavity (the section at the transom follows the cavitator at once) "
+                    "is at the edge of its validity; [components] cavity_memory = true models the delay."))
+    return L + [""]
 
 
 def write_simulation(job, out_dir) -> dict:
