@@ -149,12 +149,23 @@ def plot_time_histories(result, path, *, title: str | None = None) -> Path:
 
 
 def _body_outline(vehicle):
-    """Hull outline in body axes: distance aft of the cavitator s [m] and radius r [m]."""
-    L, R, rn = vehicle.body.length, vehicle.body.radius, vehicle.cavitator.radius
+    """Hull outline in body axes: distance aft of the cavitator s [m] and radius r [m].
+
+    The hull of the mass model (:meth:`supercav.vehicle.MassProperties.from_geometry`, [DK2003]): a
+    pointed cone over the forward third, apex at the nose, and a cylinder aft.  The cavitator disk is
+    drawn on its own (:func:`_cavitator_outline`).
+    """
+    L, R = vehicle.body.length, vehicle.body.radius
     s0 = vehicle.cavitator.station
     s = np.array([0.0, L / 3, L]) - s0
-    r = np.array([rn, R, R])
+    r = np.array([0.0, R, R])
     return s, r
+
+
+def _cavitator_outline(vehicle):
+    """The cavitator disk, seen edge on: a thin plate of radius R_n at its station (s, r) [m]."""
+    rn, t = vehicle.cavitator.radius, 0.004 * vehicle.body.length
+    return np.array([-t, 0.0, 0.0, -t]), np.array([-rn, -rn, rn, rn])
 
 
 def plot_side_view(model, result, times, path, *, title: str | None = None) -> Path:
@@ -195,6 +206,8 @@ def plot_side_view(model, result, times, path, *, title: str | None = None) -> P
         ax.plot(xs, -rc, color="C0", lw=1.0)
         X, Z = to_z(np.concatenate([s_b, s_b[::-1]]), np.concatenate([r_b, -r_b[::-1]]))
         ax.fill(X, Z, color="0.55", ec="0.2", lw=0.8, zorder=3)
+        cx, cz = to_z(*_cavitator_outline(v))
+        ax.fill(cx, cz, color="0.2", zorder=4)  # the disk at the nose, normal to the body axis
         extent = float(np.max(np.abs(Z)))
         sf = v.fins.distance
         for sign in (1.0, -1.0):  # fins at their station, radially beyond the body

@@ -201,7 +201,7 @@ def simulation_markdown(job, results: dict) -> str:
     if rc is not None:
         L += ["Peak deflections: " + ", ".join(
             f"{n} {v:.4g} deg (commanded {rc['peak_command_deg'][n]:.4g} deg)" for n, v in rc["peak_deflection_deg"].items())
-            + f"; the force model holds within +-{rc['deflection_range_deg']:g} deg.", ""]
+            + f"; the bound is +-{rc['deflection_range_deg']:g} deg ({rc['deflection_range_reason']}).", ""]
         if rc["peak_transom_immersion"] is not None:
             h = rc["peak_transom_immersion"]
             L += [f"Peak transom immersion h' = {h:.3g} body radii ("

@@ -5,7 +5,9 @@ Three questions every run answers, so that a run that leaves its model cannot pa
 - **Deflections.**  The peak of each surface deflection [deg], and the first time it leaves the range of
   the force model: the lift coefficient ``C cos(e) sin(e)`` of [Cao2011, eqs. 1, 7] peaks at 45 deg, beyond
   which more deflection gives less force; the same bound (:data:`supercav.trim.MAX_TRIM_DEFLECTION`) makes
-  ``trim`` refuse a trim.
+  ``trim`` refuse a trim.  The linear forces of the benchmark [DK2003] have no such peak: for them the
+  bound is kept as the edge of their small-angle reading, not a stall, and the check says so
+  (:func:`deflection_bound_reason`).
 - **The cavity wall, without a planing model.**  The transom immersion ``h' = |d|/R - (R_c - R)/R`` of the
   switching function of :class:`supercav.eom.PitchModel` (``d`` the transom offset from the cavity-section
   centre, recorded as the output ``transom_offset_m``): ``h' > 0`` puts the hull through the cavity wall,
@@ -26,7 +28,7 @@ import numpy as np
 from supercav.trim import MAX_TRIM_DEFLECTION
 
 __all__ = ["STATE_UNITS", "MAX_DEFLECTION", "PLANING_MAX_IMMERSION", "RunCheck", "check_run", "first_crossing", "divergence",
-           "transom_immersion"]
+           "transom_immersion", "deflection_bound_reason"]
 
 #: Largest deflection [rad] inside the range of the surface force model: the 45 deg at which
 #: ``C cos(e) sin(e)`` of [Cao2011, eqs. 1, 7] peaks; one bound with the trim's.
@@ -40,6 +42,21 @@ MAX_DEFLECTION = MAX_TRIM_DEFLECTION
 #: nothing of the planing picture remains.  The sources available here print no bound; this reading takes
 #: ``h' = 1``, the first point at which the wetted part is no longer the smaller one.
 PLANING_MAX_IMMERSION = 1.0
+
+
+def deflection_bound_reason(components) -> str:
+    """Why the +-45 deg deflection bound applies to these components (:class:`supercav.vehicle.Components`)."""
+    lim = math.degrees(MAX_DEFLECTION)
+    paper = [n for n, c in (("delta_c", components.cavitator), ("delta_f", components.fins)) if c == "paper"]
+    linear = [n for n, c in (("delta_c", components.cavitator), ("delta_f", components.fins)) if c != "paper"]
+    parts = []
+    if paper:
+        parts.append(f"{' and '.join(paper)}: C cos e sin e of [Cao2011, eqs. 1, 7] peaks at {lim:g} deg, beyond "
+                     "which more deflection gives less force")
+    if linear:
+        parts.append(f"{' and '.join(linear)}: the linear force of [DK2003] has no such peak; +-{lim:g} deg is kept "
+                     "as the edge of its small-angle reading (sin e differs from e by 10 % there), not a stall")
+    return "; ".join(parts)
 
 
 #: Units of the states of :class:`supercav.eom.PitchModel`, for sentences.
@@ -106,6 +123,7 @@ class RunCheck:
     planing_beyond_t: float | None
     peak_planing_force_N: float | None
     warnings: tuple
+    deflection_reason: str = ""
 
     @property
     def left_model_t(self) -> float | None:
@@ -117,7 +135,7 @@ class RunCheck:
     def as_dict(self) -> dict:
         """JSON-ready fields (None where undefined)."""
         return {"peak_deflection_deg": self.peak_deflection_deg, "peak_command_deg": self.peak_command_deg,
-                "deflection_range_deg": math.degrees(MAX_DEFLECTION),
+                "deflection_range_deg": math.degrees(MAX_DEFLECTION), "deflection_range_reason": self.deflection_reason,
                 "deflection_beyond_range_t_s": self.deflection_beyond_t, "planing_model": self.planing,
                 "peak_transom_immersion": self.peak_immersion, "cavity_wall_crossing_t_s": self.wall_crossing_t,
                 "planing_validity_immersion": PLANING_MAX_IMMERSION,
@@ -146,6 +164,7 @@ def check_run(model, result, *, ideal_actuators: bool = False) -> RunCheck:
     """
     t = result.t
     lim = math.degrees(MAX_DEFLECTION)
+    reason = deflection_bound_reason(model.vehicle.components)
     peak, cmd, beyond, warns = {}, {}, {}, []
     for j, name in enumerate(result.input_names):
         u = np.degrees(np.abs(result.u[:, j]))
@@ -154,8 +173,8 @@ def check_run(model, result, *, ideal_actuators: bool = False) -> RunCheck:
         beyond[name] = first_crossing(t, u, lim)
         if beyond[name] is not None:
             warns.append(f"{name} reached {peak[name]:.4g} deg (beyond +-{lim:g} deg from t = {beyond[name]:.4g} s), "
-                         f"outside the range of the surface force model (C cos e sin e peaks at {lim:g} deg, "
-                         "[Cao2011, eqs. 1, 7]): the run after that time is not physical"
+                         f"outside the range of the surface force model ({reason}): the run after that time is "
+                         "not physical"
                          + ("; the actuators are ideal: give [actuators] deflection limits (docs/hardware.md)"
                             if ideal_actuators else ""))
     planing = bool(model.planing)
@@ -177,4 +196,4 @@ def check_run(model, result, *, ideal_actuators: bool = False) -> RunCheck:
                 warns.append(f"the planing force leaves the range of its formula at t = {beyond_p:.4g} s (transom "
                              f"immersion h' > {PLANING_MAX_IMMERSION:g} body radius, peak h' = {imm:.3g}); peak "
                              f"planing force {force:.4g} N at t = {t[k]:.4g} s")
-    return RunCheck(peak, cmd, beyond, planing, imm, wall, beyond_p, force, tuple(warns))
+    return RunCheck(peak, cmd, beyond, planing, imm, wall, beyond_p, force, tuple(warns), reason)
