@@ -120,5 +120,11 @@ def test_readme_table_matches_the_reproduction(reproduced):
     t = d["open_loop"]["t_reach_1e30_s"]
     assert f"{t['w']:.5f} s, {t['q']:.5f} s" in readme
     for e in d["agreement"]["entries"]:
-        assert f"| {e['name']} | {e['printed']:g} | " in readme
+        model = f"{e['model']:.7g}" if e["sign_ok"] else f"**-**{abs(e['model']):.7g}"
+        assert f"| {e['name']} | {e['printed']:g} | {model} | {e['digits']} of {e['printed_digits']}" in readme, e
+    ag, flat = d["agreement"], " ".join(readme.split())
+    assert f"**{ag['full_digits']} of the {ag['n_entries']} entries reproduce all their printed digits**" in flat
+    assert f"The outlier is {ag['outlier']['entry']}" in flat
+    assert f"{ag['outlier']['identity_value']:.7g}" in flat and f"{ag['outlier']['model']:.7g}" in flat
+    assert f"mean density of {d['identified']['mean_density_ratio']:.2f}" in flat
     assert "python3 -m pytest" in readme and "supercav reproduce" in readme
