@@ -207,7 +207,8 @@ def run(argv) -> tuple[int, str, str]:
     return rc, out.getvalue(), err.getvalue()
 
 
-#: Columns of the Monte Carlo table that are undefined (NaN) on a valid sample whose closed loop is unstable.
+#: Step-metric columns of the Monte Carlo table: NaN on a valid sample whose closed loop is unstable, and where a
+#: metric is undefined (a percentage of a near-zero steady state, a rise time it never reaches).
 STEP_METRICS = ("dc_gain", "rise_time_s", "overshoot_pct", "undershoot_pct", "settling_time_s", "peak", "peak_time_s")
 _NONFINITE = re.compile(r"(?<![\w.])[-+]?(nan|inf|infinity)(?![\w])", re.IGNORECASE)
 #: An interval with an infinite end (a gain margin (0.2, inf): the loop stays stable for any gain increase)
@@ -219,8 +220,6 @@ def _placeholders(text: str, where: str) -> list:
     bad = []
     for line in text.splitlines():
         body = line.lstrip("#").strip() if line.lstrip().startswith("#") else line  # headings, comments
-        if line.startswith("  invalid x"):
-            body = ""  # the invalid-reason templates of the Monte Carlo summary ("#" for numbers): issue 10 item 4
         if "#" in body or _NONFINITE.search(_INTERVAL.sub("", body)):
             bad.append(f"{where}: {line.strip()[:120]}")
     return bad
@@ -228,7 +227,8 @@ def _placeholders(text: str, where: str) -> list:
 
 def _json_strings(obj, where):
     if isinstance(obj, dict):
-        for v in obj.values():  # keys are the templates of the invalid reasons (see above)
+        for k, v in obj.items():
+            yield str(k)
             yield from _json_strings(v, where)
     elif isinstance(obj, list):
         for v in obj:
@@ -258,8 +258,12 @@ def check_outputs(folder: Path, stdout: str) -> list:
             valid = np.asarray(cols["valid"], dtype=bool)
             stable = valid & np.asarray(cols["stable"], dtype=bool)
             for k, c in cols.items():
-                rows = stable if k in STEP_METRICS else valid  # an unstable loop has no step metrics (NaN)
-                if c.dtype.kind == "f" and not np.all(np.isfinite(c[rows])):
+                if c.dtype.kind != "f":
+                    continue
+                if k in STEP_METRICS:   # undefined metrics are NaN (the table's documented convention), never inf
+                    if np.any(np.isinf(c[stable])) or (k == "dc_gain" and not np.all(np.isfinite(c[stable]))):
+                        bad.append(f"{f.name}: column {k} is infinite on a stable sample")
+                elif not np.all(np.isfinite(c[valid])):
                     bad.append(f"{f.name}: column {k} is not finite on a valid sample")
     return bad
 

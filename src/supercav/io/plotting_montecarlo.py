@@ -221,9 +221,13 @@ def _nl_title(problem, columns) -> str:
     div = np.asarray(columns["nl_diverged"], dtype=bool) & valid
     units = {"w": "m/s", "q": "rad/s", "u": "m/s", "theta": "rad", "z": "m"}
     dist = ", ".join(f"{k} {v:g} {units.get(k, '')}".rstrip() for k, v in dict(spec.disturbance).items()) or "no offset"
-    lim = ", ".join(f"{np.degrees(v):.3g}" for v in spec.deflection_limit)
-    return (f"Nonlinear runs: {int(valid.sum())} valid samples, {spec.t_end:g} s from trim + ({dist}), deflection "
-            f"limits {lim} deg (nominal); {int(div.sum())} diverged")
+    if all(v is None for v in spec.deflection_limit):
+        lim = "ideal actuators (no deflection limit)"
+    else:
+        lim = "deflection limits " + ", ".join("none" if v is None else f"{np.degrees(v):.3g}"
+                                                for v in spec.deflection_limit) + " deg (nominal)"
+    return (f"Nonlinear runs: {int(valid.sum())} valid samples, {spec.t_end:g} s from trim + ({dist}), {lim}; "
+            f"{int(div.sum())} diverged")
 
 
 def plot_nonlinear(columns, problem, path) -> Path:
