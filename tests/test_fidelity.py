@@ -74,6 +74,7 @@ def test_identify_cli_prints_the_search(capsys):
     assert "mean_density_ratio     0.4" in out
 
 
-def test_identify_cli_rejects_a_bad_entry():
-    with pytest.raises(SystemExit):
-        main(["identify", "--leave-out", "X1"])
+def test_identify_cli_rejects_a_bad_entry(capsys):
+    assert main(["identify", "--leave-out", "X1"]) == 2  # a usage error: one line, exit 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--leave-out" in err[0]

@@ -10,8 +10,8 @@ from reference import cao2011
 from supercav.eom import PitchModel
 from supercav.jobs import printed
 from supercav.jobs.identify import PAPER_A, PAPER_B, PrintedMatrix, agreeing_digits, identify, matrices_at
-from supercav.linearize import PAPER_STATES, linearize
-from supercav.trim import trim
+from supercav.linearization import PAPER_STATES, linearize
+from supercav.trimming import trim
 from supercav.vehicle import PAPER_IDENTIFIED, MassProperties
 
 

@@ -18,9 +18,9 @@ from supercav.jobs.montecarlo import nominal_controller
 from reference import cao2011
 from supercav.jobs.simulate import SimulationWarning, run_simulation
 from supercav.jobs.spec import SimulationSettings
-from supercav.linearize import linearize
+from supercav.linearization import linearize
 from supercav.simulate.closedloop import Actuator
-from supercav.trim import trim
+from supercav.trimming import trim
 from supercav.vehicle import preset
 
 PAPER_K = np.array(cao2011.values(cao2011.K37))  # [Cao2011, eq. 37]

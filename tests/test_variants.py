@@ -11,8 +11,8 @@ from supercav.hydro.surface import DISK_CAVITATOR_READING, FIN_READING, surface_
 from supercav.io.config import dumps_config, load_config, loads_config
 from supercav.jobs.identify import matrices_at
 from supercav.jobs.reproduce import surface_laws
-from supercav.linearize import linearize
-from supercav.trim import trim
+from supercav.linearization import linearize
+from supercav.trimming import trim
 from supercav.vehicle import preset
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -104,3 +104,4 @@ def test_linear_v2_in_the_configuration():
     assert cfg.vehicle.components.cavitator == "linear-v2"
     assert loads_config(dumps_config(cfg)) == cfg
     assert load_config(EXAMPLES / "dk2003.toml").vehicle.components.cavitator == "linear"
+

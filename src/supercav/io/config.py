@@ -55,6 +55,7 @@ from supercav.hydro.cavity import BenchmarkCavity, CavityModel
 from supercav.hydro.surface import NAMED_READINGS, SurfaceReading
 from supercav.io.config_uncertainty import dumps_montecarlo, dumps_uncertainty, parse_montecarlo, parse_uncertainty
 from supercav.io.config_uncertainty import toml_value as _fmt
+from supercav.io.config_ranges import check_range
 from supercav.io.files import read_data, read_text
 from supercav.jobs.spec import AnalysisSpec, Config, SimulationSettings
 from supercav.simulate.closedloop import Actuator
@@ -113,11 +114,32 @@ def _check_keys(where: str, table, allowed) -> dict:
     return table
 
 
-def _number(where: str, key: str, value):
+def _section(where: str) -> str:
+    return where.lstrip("[").split("]")[0].split(".")[0]
+
+
+def _plain(where: str, key: str, value) -> float:
+    """A number as a float, for the keys whose range the specs check (:mod:`supercav.jobs.spec`)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{where}.{key} must be a number, got {_echo(value)}")
-    if not math.isfinite(float(value)):
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond the range of a float
+        return math.inf
+
+
+def _number(where: str, key: str, value, *, ranged: bool = True):
+    """A finite number (in the range of ``where``'s section and ``key``: :mod:`supercav.io.config_ranges`)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{where}.{key} must be a number, got {_echo(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond the range of a float
+        raise ValueError(f"{where}.{key} must be finite, got an integer of {len(str(value))} digits") from None
+    if not math.isfinite(v):
         raise ValueError(f"{where}.{key} must be finite, got {_echo(value)}")
+    if ranged:
+        check_range(where, _section(where), key, v)
     return value
 
 
@@ -129,14 +151,17 @@ def _build(where: str, cls, table: dict, *, ints=()):
                 raise ValueError(f"{where}.{k} must be an integer in [1, 64], got {_echo(v)}")
             kwargs[k] = v
         else:
-            kwargs[k] = float(_number(where, k, v))
+            kwargs[k] = float(_number(where, k, v, ranged=False))
     try:
-        return cls(**kwargs)
+        obj = cls(**kwargs)  # the dataclass's own checks first (> 0, ...), then the physical ranges
     except TypeError as exc:  # a required key is missing
         missing = [f.name for f in dataclasses.fields(cls)
                    if f.init and f.name not in kwargs and f.default is dataclasses.MISSING
                    and f.default_factory is dataclasses.MISSING]
         raise ValueError(f"{where} is missing key(s): {', '.join(missing) or exc}") from None
+    for k, v in kwargs.items():
+        check_range(where, _section(where), k, v)
+    return obj
 
 
 def _reading(where: str, table: dict, default: SurfaceReading, named: dict) -> SurfaceReading:
@@ -217,7 +242,7 @@ def loads_config(text: str, *, source: str = "config", base_dir=None) -> Config:
 def _cavity(table: dict):
     table = dict(table)
     model = table.pop("model", "paper")
-    if model not in _CAVITY_KEYS:
+    if not isinstance(model, str) or model not in _CAVITY_KEYS:
         raise ValueError(f"[cavity] model must be 'paper' or 'benchmark', got {_echo(model)}")
     _check_keys(f"[cavity] (model = {model!r})", table, _CAVITY_KEYS[model])
     return _build("[cavity]", CavityModel if model == "paper" else BenchmarkCavity, table)
@@ -235,10 +260,10 @@ def _components(table: dict) -> Components:
     return Components(**kwargs)
 
 
-def _floats(where: str, value, n=None) -> tuple:
+def _floats(where: str, value, n=None, key: str = "entry") -> tuple:
     if not isinstance(value, list) or (n is not None and len(value) != n):
         raise ValueError(f"{where} must be a list of {n or 'some'} numbers, got {_echo(value)}")
-    return tuple(float(_number(where, "entry", v)) for v in value)
+    return tuple(float(_number(where, key, v)) for v in value)
 
 
 def _design(data: dict, base_dir) -> DesignSpec:
@@ -260,7 +285,7 @@ def _design(data: dict, base_dir) -> DesignSpec:
         g = d["gain"]
         if not isinstance(g, list) or not g or not all(isinstance(r, list) for r in g):
             raise ValueError("[design] gain must be a list of rows (one per input) [rad per state unit]")
-        kw["gain"] = tuple(_floats("[design] gain row", r) for r in g)
+        kw["gain"] = tuple(_floats("[design] gain row", r, key="gain") for r in g)
         if len({len(r) for r in kw["gain"]}) != 1:
             raise ValueError("[design] gain rows must have the same length (one entry per feedback state)")
         kw["controller"] = "gain"
@@ -271,7 +296,7 @@ def _design(data: dict, base_dir) -> DesignSpec:
         kw["feedback_states"] = tuple(fs)
     for key in ("lqr_q", "lqr_r"):
         if key in d:
-            kw[key] = _floats(f"[design] {key}", d[key])
+            kw[key] = _floats(f"[design] {key}", d[key], key=key)
     if "schedule" in sim:
         sched = sim["schedule"]
         if not isinstance(sched, str) or not sched:
@@ -298,14 +323,14 @@ def _analysis(data: dict) -> AnalysisSpec:
     if "step" in ol and "step_deg" in ol:
         raise ValueError("[open_loop]: give step [rad] or step_deg [deg], not both")
     if "step" in ol:
-        kw["step"] = float(_number("[open_loop]", "step", ol["step"]))
+        kw["step"] = _plain("[open_loop]", "step", ol["step"])
     if "step_deg" in ol:
         kw["step"] = math.radians(float(_number("[open_loop]", "step_deg", ol["step_deg"])))
     if "t_end" in ol:
-        kw["open_loop_t_end"] = float(_number("[open_loop]", "t_end", ol["t_end"]))
+        kw["open_loop_t_end"] = _plain("[open_loop]", "t_end", ol["t_end"])
     cl = data.get("closed_loop", {})
     if "t_end" in cl:
-        kw["closed_loop_t_end"] = float(_number("[closed_loop]", "t_end", cl["t_end"]))
+        kw["closed_loop_t_end"] = _plain("[closed_loop]", "t_end", cl["t_end"])
     return AnalysisSpec(**kw)
 
 
@@ -316,12 +341,15 @@ def _actuator(where: str, table: dict) -> Actuator:
         if key in table and f"{key}_deg" in table:
             raise ValueError(f"{where}: give {key} [rad] or {key}_deg [deg], not both")
         if key in table:
-            kw[key] = float(_number(where, key, table[key]))
+            kw[key] = float(_number(where, key, table[key], ranged=False))
         if f"{key}_deg" in table:  # degrees (deg, deg/s) at the edge, radians inside
-            kw[key] = math.radians(float(_number(where, f"{key}_deg", table[f"{key}_deg"])))
+            kw[key] = math.radians(float(_number(where, f"{key}_deg", table[f"{key}_deg"], ranged=False)))
     if "time_constant" in table:
-        kw["time_constant"] = float(_number(where, "time_constant", table["time_constant"]))
-    return Actuator(**kw)
+        kw["time_constant"] = float(_number(where, "time_constant", table["time_constant"], ranged=False))
+    act = Actuator(**kw)  # the actuator's own checks first (> 0, ...), then the physical ranges
+    for key, v in table.items():
+        check_range(where, "actuators", key, float(v))
+    return act
 
 
 def _actuators(acts) -> tuple | None:
@@ -342,7 +370,7 @@ def _simulation(data: dict) -> SimulationSettings:
     kw = {}
     for key in ("t_end", "dt", "control_period"):
         if key in sim:
-            kw[key] = float(_number("[simulation]", key, sim[key]))
+            kw[key] = _plain("[simulation]", key, sim[key])  # ranges: SimulationSettings
     if "seed" in sim:
         s = sim["seed"]
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**63:

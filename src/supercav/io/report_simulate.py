@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
+from supercav._atomic import output_folder
 from supercav.hydro.cavity import BenchmarkCavity, vapour_cavitation_number
 from supercav.io.files import atomic_write_text
 from supercav.io.plotting import plot_side_view, plot_time_histories
@@ -109,6 +109,7 @@ def simulation_results(job) -> dict:
     })
 
 
+
 def _divergence_block(r, bounds) -> dict | None:
     d = divergence(r, bounds)
     if d is None:
@@ -178,11 +179,15 @@ def simulation_markdown(job, results: dict) -> str:
         L += ["| loop | gain margin | phase margin [deg] | crossover [rad/s] | delay margin [ms] |",
               "|---|---|---|---|---|"]
         for m in results["controller"]["margins"]:
-            up = "inf" if m["gain_margin_upper"] is None else f"{m['gain_margin_upper']:.3g}"
-            dm = "n/a" if m["delay_margin_s"] is None else f"{1e3 * m['delay_margin_s']:.3g}"
-            L.append(f"| {m['input']} | ({m['gain_margin_lower']:.3g}, {up}) | {_g(m['phase_margin_deg'], 4)} | "
-                     f"{_g(m['crossover_rad_s'], 4)} | {dm} |")
-        L.append("")
+            # an unbounded margin (the loop stays stable for any gain, or never crosses |L| = 1) is said in words
+            up = "unbounded" if m["gain_margin_upper"] is None else f"{m['gain_margin_upper']:.3g}"
+            lo = "0 (none)" if m["gain_margin_lower"] == 0 else f"{m['gain_margin_lower']:.3g}"
+            pm = "none (unbounded)" if m["phase_margin_deg"] is None else f"{m['phase_margin_deg']:.4g}"
+            wc = "no crossover" if m["crossover_rad_s"] is None else f"{m['crossover_rad_s']:.4g}"
+            dm = "none (unbounded)" if m["delay_margin_s"] is None else f"{1e3 * m['delay_margin_s']:.3g}"
+            L.append(f"| {m['input']} | {lo} to {up} | {pm} | {wc} | {dm} |")
+        L += ["", "Gain margin: the range of gain factors on that loop (the others closed) that keeps the closed "
+              "loop stable, searched over 1e-6 to 1e6.", ""]
     else:
         L += [results["controller"]["margins_note"] + ".", ""]
     L += ["## Nonlinear run", "",
@@ -267,11 +272,11 @@ def _slaps_sentences(s, memory: bool) -> list:
 
 def write_simulation(job, out_dir) -> dict:
     """Write results.json, report.md, time_histories.png and side_view.png."""
-    out = Path(out_dir)
     res = simulation_results(job)
-    return {
-        "results": atomic_write_text(out / "results.json", json.dumps(res, indent=2, allow_nan=False) + "\n"),
-        "report": atomic_write_text(out / "report.md", simulation_markdown(job, res)),
-        "time_histories": plot_time_histories(job.result, out / "time_histories.png"),
-        "side_view": plot_side_view(job.trim.model, job.result, snapshot_times(job), out / "side_view.png"),
-    }
+    with output_folder(out_dir) as out:   # all four files or none
+        return {
+            "results": atomic_write_text(out / "results.json", json.dumps(res, indent=2, allow_nan=False) + "\n"),
+            "report": atomic_write_text(out / "report.md", simulation_markdown(job, res)),
+            "time_histories": plot_time_histories(job.result, out / "time_histories.png"),
+            "side_view": plot_side_view(job.trim.model, job.result, snapshot_times(job), out / "side_view.png"),
+        }

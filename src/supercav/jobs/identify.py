@@ -45,8 +45,8 @@ from supercav.hydro.fins import span_for_area
 from supercav.hydro.surface import SurfaceReading
 from supercav.jobs.consistency import printed_consistency
 from supercav.jobs.printed import ENTRY_NAMES, PAPER_A, PAPER_B, PrintedMatrix, agreeing_digits, half_units
-from supercav.linearize import PAPER_STATES, linearize, linearize_about
-from supercav.trim import TrimError, trim
+from supercav.linearization import PAPER_STATES, linearize, linearize_about
+from supercav.trimming import TrimError, trim
 from supercav.vehicle import CAVITATOR_READING, DISK_CAVITATOR_READING, FIN_READING, MassProperties, \
     OperatingPoint, Vehicle
 
@@ -93,7 +93,7 @@ POINT_DESCRIPTIONS = {
 def matrices_at(vehicle: Vehicle, op: OperatingPoint, at: str = "trim"):
     """The 2-state ``(A, B)`` of (32) at the expansion point ``at`` (``"trim"`` or ``"zero"``).
 
-    Raises :class:`supercav.trim.TrimError` at ``"trim"`` when the vehicle has no level-flight trim.
+    Raises :class:`supercav.trimming.TrimError` at ``"trim"`` when the vehicle has no level-flight trim.
     """
     model = PitchModel(vehicle, op)
     if at == "trim":
@@ -417,6 +417,15 @@ def identify(
     """
     if A.values.shape != (2, 2) or B.values.shape != (2, 2):
         raise ValueError(f"identify expects 2x2 A and B, got {A.values.shape} and {B.values.shape}")
+    comp = base.components
+    if comp.cavitator != "paper" or comp.fins != "paper" or base.fins.chord is None:
+        # the fit varies the immersed area of the paper's fins (eq. 6, chord x immersed span) under every
+        # reading of eqs. (1)-(3), (7)-(9): a vehicle of other force models has nothing of the kind to fit
+        have = ", ".join([f"cavitator = {comp.cavitator!r}", f"fins = {comp.fins!r}"]
+                         + (["no [fins] chord"] if base.fins.chord is None else []))
+        raise ValueError("identify fits the paper's force models: it needs [components] cavitator = \"paper\" and "
+                         "fins = \"paper\" with [fins] chord [m] (the immersed fin area is fitted); this vehicle has "
+                         f"{have}")
     if np.any(A.values == 0) or np.any(B.values == 0):
         raise ValueError("identify: the printed A and B must have no zero entries (relative errors)")
     points = LINEARIZATION_POINTS if at == "both" else (at,)

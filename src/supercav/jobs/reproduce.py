@@ -22,9 +22,9 @@ from supercav.jobs.identify import Identification, identify, matrices_at
 from supercav.jobs.hardware import hardware_study
 from supercav.jobs.printed import PAPER_A, PAPER_B, PAPER_K, PAPER_K_DECIMALS
 from supercav.jobs.spec import Config
-from supercav.linearize import PAPER_STATES
+from supercav.linearization import PAPER_STATES
 from supercav.control.analysis import ClosedLoopSteps, OpenLoop, closed_loop_steps, open_loop
-from supercav.trim import trim
+from supercav.trimming import trim
 from supercav.vehicle import DISK_CAVITATOR_READING, OperatingPoint, Vehicle, preset
 
 __all__ = ["PAPER_K", "PAPER_K_DECIMALS", "Reproduction", "SurfaceLaws", "reproduce", "decimals_match",
