@@ -32,7 +32,8 @@ def test_results_json_keys(reproduced):
         "paper": {"A", "B", "K"},
         "model": {"A", "B", "A_numeric", "B_numeric"},
         "identified": {"mass_kg", "pitch_inertia_kg_m2", "x_cavitator_m", "x_fin_m", "fin_immersed_area_m2"},
-        "agreement": {"A_digits", "B_digits", "sign_mismatch"},
+        "agreement": {"A_digits", "B_digits", "sign_mismatch", "entries", "outlier", "full_digits",
+                      "linearization_point"},
         "open_loop": {"eigenvalues", "controllable", "t_reach_1e30_s"},
         "design": {"poles", "K", "K_alternatives", "cond_X"},
         "step": {"dc_gain", "rise_time_s", "overshoot_pct", "settling_time_s"},
@@ -41,6 +42,11 @@ def test_results_json_keys(reproduced):
         assert keys <= set(d[sec]), (sec, keys - set(d[sec]))
     assert set(d["open_loop"]["t_reach_1e30_s"]) == {"w", "q"}
     assert d["agreement"]["sign_mismatch"] == ["B11"]
+    ag = d["agreement"]
+    assert [e["name"] for e in ag["entries"]] == ["A11", "A12", "A21", "A22", "B11", "B12", "B21", "B22"]
+    assert all({"digits", "printed_digits", "half_units", "fitted"} <= set(e) for e in ag["entries"])
+    assert ag["full_digits"] == sum(e["digits"] == e["printed_digits"] for e in ag["entries"])
+    assert ag["outlier"]["entry"] == "A22" and ag["linearization_point"] == "zero"
     assert len(d["design"]["poles"][0]) == 2  # complex as [re, im]
     assert len(d["step"]["dc_gain"]) == 2 and len(d["step"]["dc_gain"][0]) == 2
     assert d["identified"]["x_cavitator_m"] > 0 > d["identified"]["x_fin_m"]  # from the CG, positive forward

@@ -77,6 +77,20 @@ def test_identify(example, tmp_path):
         assert "fins" in stderr and "paper" in stderr
 
 
+@pytest.mark.parametrize("flags, point", [(("--at", "both", "--leave-out", "none"), "zero"),
+                                          (("--at", "trim", "--leave-out", "B22"), "trim")], ids=["both-none", "trim-B22"])
+def test_identify_search_flags(flags, point, tmp_path):
+    # the README table's --at / --leave-out on the printed matrices: the per-entry table, every entry named once
+    out = tmp_path / "id"
+    out.mkdir()
+    _, stdout, _ = _run_ok(["identify", *flags, "--json", str(out / "identify.json")], out, "identify")
+    assert f"expansion point: {point}" in stdout
+    for name in ("A11", "A12", "A21", "A22", "B11", "B12", "B21", "B22"):
+        assert sum(ln.startswith(name + " ") for ln in stdout.splitlines()) == 1, name
+    data = json.loads((out / "identify.json").read_text())
+    assert data["linearization_point"] == point and data["left_out"] == (None if flags[3] == "none" else flags[3])
+
+
 @pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.stem)
 @pytest.mark.parametrize("nonlinear", [False, True], ids=["linear", "nonlinear"])
 def test_montecarlo(example, nonlinear, tmp_path):

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 import supercav.io.report as report
+from reference import cao2011
 from supercav._atomic import atomic_write_text, output_folder, output_set
 from supercav.io.config import dumps_config, load_config, loads_config
 from supercav.jobs.analyze import analyze
 from supercav.simulate.linear import first_crossing
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-# [Cao2011, eqs. 33-34], as printed
-A_PAPER = np.array([[-20.0072, 145.866], [248.057, -271.07]])
-B_PAPER = np.array([[1240.45, -638.177], [15379.5, -775.382]])
+A_PAPER = np.array(cao2011.values(cao2011.A33))  # [Cao2011, eq. 33], as printed
+B_PAPER = np.array(cao2011.values(cao2011.B34))  # [Cao2011, eq. 34]
 
 
 def test_output_set_renames_all_or_none(tmp_path):
