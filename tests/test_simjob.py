@@ -135,7 +135,11 @@ def test_simulate_cli_writes_results_and_figures(tmp_path, capsys):
     assert d["limit_cycle"]["found"] and d["linear_model"]["states"] == ["z", "theta", "w", "q"]
     for name in ("time_histories.png", "side_view.png", "report.md"):
         assert (tmp_path / name).stat().st_size > 0
-    assert "tail slap: period" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "limit cycle: envelope period 1.719 s" in out
+    assert "tail slap: 9 slaps per wall episode" in out and "at 24.5 Hz" in out
+    assert "under cavitator = linear-v2: the same gain's linear closed loop is stable" in out
+    assert d["variant"]["other"] == "linear-v2" and d["variant"]["closed_loop_stable"] is True
     assert "NaN" not in (tmp_path / "results.json").read_text()
 
 

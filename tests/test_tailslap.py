@@ -60,6 +60,7 @@ def test_report_states_slaps_transit_time_and_provenance(example):
 
 def test_with_cavity_memory_fewer_slower_slaps():
     c = _job(cavity_memory=True).limit_cycle.cycle
+    assert c.period == pytest.approx(1.72, rel=0.01)  # docs/benchmark.md: the envelope nearly unchanged
     assert c.slaps.slaps_range == (5, 5)
     assert c.slaps.slap_frequency == pytest.approx(13.8, abs=0.1)
 

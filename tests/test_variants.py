@@ -11,6 +11,7 @@ from supercav.hydro.surface import DISK_CAVITATOR_READING, FIN_READING, surface_
 from supercav.io.config import dumps_config, load_config, loads_config
 from supercav.jobs.identify import matrices_at
 from supercav.jobs.reproduce import surface_laws
+from supercav.jobs.simulate import variant_check
 from supercav.linearization import linearize
 from supercav.trimming import trim
 from supercav.vehicle import preset
@@ -105,3 +106,17 @@ def test_linear_v2_in_the_configuration():
     assert loads_config(dumps_config(cfg)) == cfg
     assert load_config(EXAMPLES / "dk2003.toml").vehicle.components.cavitator == "linear"
 
+
+def test_simulate_job_states_the_other_cavitator_reading():
+    # docs/benchmark.md, the V1/V2 table: the example's gain on V2, linear closed loop (two decimals as printed there)
+    cfg = load_config(EXAMPLES / "dk2003.toml")
+    K = np.array(cfg.design.gain, dtype=float)
+    v = variant_check(cfg.vehicle, cfg.op, K)
+    assert (v.reading, v.other) == ("linear", "linear-v2") and v.stable
+    expected = np.sort_complex(np.array([-144.7, -8.64, complex(-0.103, -2.435), complex(-0.103, 2.435)]))
+    assert np.allclose(np.sort_complex(v.closed_loop), expected, rtol=0, atol=0.05)
+    back = variant_check(dataclasses.replace(cfg.vehicle, components=dataclasses.replace(
+        cfg.vehicle.components, cavitator="linear-v2")), cfg.op, K)
+    assert back.other == "linear" and not back.stable
+    assert np.sort(back.open_loop.real)[-1] == pytest.approx(15.55, abs=0.005)
+    assert variant_check(*preset("paper"), np.zeros((2, 4))) is None

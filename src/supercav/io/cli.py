@@ -99,8 +99,11 @@ def _cmd_reproduce(args) -> int:
     print(f"identified: m = {ident.best.params['mass_kg']:.5g} kg, I_y = "
           f"{ident.best.params['pitch_inertia_kg_m2']:.5g} kg m^2, x_c = {rep.preset.trim.model.x_c:.5g} m, "
           f"x_f = {rep.preset.trim.model.x_f:.5g} m, S_fin = {ident.best.params['fin_immersed_area_m2']:.5g} m^2")
-    print(f"A digits {ident.A_digits}, B digits {ident.B_digits}; sign mismatch: "
-          f"{', '.join(ident.sign_mismatch) or 'none'}")
+    o = ident.outlier
+    print(f"expanded at {ident.at}: {ident.n_full} of {len(ident.entries)} entries to all their printed digits "
+          f"(A digits {ident.A_digits}, B digits {ident.B_digits}); "
+          + (f"outlier {o['entry']} ({o['half_units']:.3g} half-units of its last digit); " if o else "no outlier; ")
+          + f"sign mismatch: {', '.join(ident.sign_mismatch) or 'none'}")
     print(f"open loop: eig {', '.join(f'{z.real:.6g}' for z in ol.eigenvalues)} rad/s; |w|, |q| reach 1e30 at "
           f"{ol.t_reach['w']:.5f} s, {ol.t_reach['q']:.5f} s")
     print(f"poles {p.real:.3f} +- {abs(p.imag):.3f}i rad/s; K (37) {k37}")
@@ -255,10 +258,20 @@ def _cmd_simulate(args) -> int:
         _say(f"supercav: warning: {w}")
     if lc.cycle is not None:
         c = lc.cycle
-        print(f"tail slap: period {c.period:.4g} s, w peak-to-peak {c.peak_to_peak['w']:.3g} m/s, planing "
+        print(f"limit cycle: envelope period {c.period:.4g} s, w peak-to-peak {c.peak_to_peak['w']:.3g} m/s, planing "
               f"{100 * (c.planing_fraction or 0):.3g} % of the time, peak force {c.peak_planing_force or 0:.4g} N")
+        sl = c.slaps
+        if sl is not None:
+            rng = (f"{sl.slaps_range[0]}" if sl.slaps_range[0] == sl.slaps_range[1]
+                   else f"{sl.slaps_range[0]}-{sl.slaps_range[1]}")
+            print(f"tail slap: {rng} slaps per wall episode ({sl.n_episodes} episodes)"
+                  + (f" at {sl.slap_frequency:.3g} Hz" if sl.slap_frequency else "")
+                  + f", contacts {1e3 * sl.contact_duration[0]:.3g}-{1e3 * sl.contact_duration[2]:.3g} ms")
     else:
         print(f"no limit cycle: {lc.reason}")
+    if job.variant is not None and job.variant.closed_loop is not None:
+        print(f"under cavitator = {job.variant.other}: the same gain's linear closed loop is "
+              f"{'stable' if job.variant.stable else 'unstable'} (report: Reconstruction choice)")
     print(f"wrote {', '.join(str(v) for v in paths.values())} in {time.perf_counter() - t0:.1f} s")
     return 0
 

@@ -105,9 +105,40 @@ def simulation_results(job) -> dict:
         "actuators": _actuator_block(job.actuators, tp.model.input_names),
         "run_check": job.check.as_dict() if job.check is not None else None,
         "step_check": _step_check_block(job.step_check),
+        "variant": _variant_block(job.variant),
         "warnings": list(job.warnings),
     })
 
+
+#: What the two readings of the benchmark cavitator are (docs/benchmark.md).
+_VARIANT_MEANS = {"linear": "V1, with the body-axis heave term -qSC w/V", "linear-v2": "V2, without the w/V term"}
+
+
+def _variant_block(v) -> dict | None:
+    if v is None:
+        return None
+    return {"component": v.component, "reading": v.reading, "reading_means": _VARIANT_MEANS[v.reading],
+            "other": v.other, "other_means": _VARIANT_MEANS[v.other], "open_loop_eigenvalues": v.open_loop,
+            "closed_loop_poles_same_gain": v.closed_loop, "closed_loop_stable": v.stable, "message": v.message,
+            "statement": "linear analysis of the same vehicle and gain under the other reading; no run"}
+
+
+def _variant_sentences(v) -> list:
+    """The other reading of the benchmark cavitator (a :class:`VariantCheck`): its linear open and closed loop."""
+    if v is None:
+        return []
+    head = (f"This run's cavitator is `{v.reading}` ({_VARIANT_MEANS[v.reading]}); the "
+            f"results above rest on it. Under `{v.other}` ({_VARIANT_MEANS[v.other]}; docs/benchmark.md) ")
+    if v.open_loop is None:
+        return ["## Reconstruction choice", "", head + f"the vehicle has {v.message}.", ""]
+    unstable_open = int(np.sum(v.open_loop.real > 1e-9 * max(1.0, float(np.max(np.abs(v.open_loop))))))
+    return ["## Reconstruction choice", "",
+            head + "the same vehicle has open-loop eigenvalues "
+            f"{', '.join(_c(z, 4) for z in np.sort_complex(v.open_loop))} rad/s ("
+            + ("none" if unstable_open == 0 else str(unstable_open)) + " in the right half-plane), and the same "
+            f"gain gives the linear closed-loop poles {', '.join(_c(z, 4) for z in np.sort_complex(v.closed_loop))} "
+            f"rad/s ({'stable' if v.stable else 'unstable'}). A nonlinear run of it: "
+            f"`[components] cavitator = \"{v.other}\"`.", ""]
 
 
 def _divergence_block(r, bounds) -> dict | None:
@@ -242,6 +273,7 @@ def simulation_markdown(job, results: dict) -> str:
         L += [f"Cavity: sigma = {tp.model.op.sigma:g} at {tp.model.op.speed:g} m/s is below (p_atm - p_v)/(rho V^2/2) = "
               f"{cav['vapour_sigma_at_surface']:.4f} even at the surface: a ventilated cavity (gas fed into it), "
               "whose pressure the model takes as given.", ""]
+    L += _variant_sentences(job.variant)
     L += ["![time histories](time_histories.png)", "", "![side view](side_view.png)", ""]
     return "\n".join(L)
 
@@ -255,7 +287,8 @@ def _slaps_sentences(s, memory: bool) -> list:
            else f"{s['slaps_range'][0]}-{s['slaps_range'][1]}")
     L = [f"Within each wall episode ({s['episodes']} whole episodes, on alternate walls"
          if len(set(s["walls"])) > 1 else f"Within each wall episode ({s['episodes']} whole episodes, one wall"]
-    L[0] += (f") the tail slaps {rng} times (mean {s['slaps_per_episode']:.3g})"
+    L[0] += (f") the tail slaps {rng} times"
+             + ("" if s["slaps_range"][0] == s["slaps_range"][1] else f" (mean {s['slaps_per_episode']:.3g})")
              + (f" at {s['slap_frequency_hz']:.3g} Hz (one slap every {1e3 * s['slap_interval_s']:.3g} ms)"
                 if s["slap_frequency_hz"] else "")
              + f"; contacts last {1e3 * d['min']:.3g}-{1e3 * d['max']:.3g} ms (mean {1e3 * d['mean']:.3g} ms), an "

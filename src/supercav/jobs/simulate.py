@@ -31,10 +31,10 @@ from supercav.linearization import LinearModel, linearize
 from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, RK4_STABILITY, LimitCycleSearch,
                                           SimulationSpec, TimeResponse, default_step, find_limit_cycle,
                                           simulate_closed_loop)
-from supercav.trimming import TrimPoint, trim
+from supercav.trimming import TrimError, TrimPoint, trim
 
-__all__ = ["SimJob", "StepChoice", "StepCheck", "SimulationWarning", "run_simulation", "choose_step",
-           "contact_poles", "compare_runs", "PEAK_TOLERANCE"]
+__all__ = ["SimJob", "StepChoice", "StepCheck", "VariantCheck", "SimulationWarning", "run_simulation", "choose_step",
+           "contact_poles", "compare_runs", "variant_check", "PEAK_TOLERANCE", "CAVITATOR_VARIANTS"]
 
 #: Immersion ``h'`` of the contact state whose linearization gives the contact dynamics (:func:`contact_poles`).
 CONTACT_IMMERSION = 0.5
@@ -43,6 +43,11 @@ CONTACT_IMMERSION = 0.5
 #: the peaks by about 1e-5 relative (supercav.simulate.closedloop._grid); a step that decides the outcome
 #: moves them by tens of percent.
 PEAK_TOLERANCE = 0.01
+
+
+#: The benchmark cavitator's two readings (docs/benchmark.md): with the body-axis heave term -qSC w/V (V1,
+#: ``"linear"``) and without it (V2, ``"linear-v2"``); each run is told what the other gives.
+CAVITATOR_VARIANTS = {"linear": "linear-v2", "linear-v2": "linear"}
 
 
 class SimulationWarning(RuntimeWarning):
@@ -108,6 +113,56 @@ class StepCheck:
 
 
 @dataclass(frozen=True)
+class VariantCheck:
+    """The same vehicle and the same gain under the other reading of a reconstruction choice (linear only).
+
+    Attributes
+    ----------
+    component : str
+        The component whose reading differs (``"cavitator"``).
+    reading, other : str
+        The reading of the run and the other one (:data:`CAVITATOR_VARIANTS`).
+    open_loop, closed_loop : ndarray or None
+        Eigenvalues [rad/s] of ``A`` and of ``A - B K`` (the run's gain ``K``) linearized at the other
+        reading's trim; None when it has no trim (``message`` says why).
+    message : str
+    """
+
+    component: str
+    reading: str
+    other: str
+    open_loop: np.ndarray | None
+    closed_loop: np.ndarray | None
+    message: str = ""
+
+    @property
+    def stable(self) -> bool | None:
+        """Every closed-loop eigenvalue in the open left half-plane (None without a trim)."""
+        return None if self.closed_loop is None else bool(np.all(self.closed_loop.real < 0))
+
+
+def variant_check(vehicle, op, K) -> VariantCheck | None:
+    """The linear open and closed loop (gain ``K`` over all states) under the other benchmark cavitator reading.
+
+    None for a cavitator with no such variant.  The delay of ``cavity_memory`` is dropped, as for the design.
+    """
+    other = CAVITATOR_VARIANTS.get(vehicle.components.cavitator)
+    if other is None:
+        return None
+    v = vehicle.without_cavity_memory()
+    v = replace(v, components=replace(v.components, cavitator=other))
+    try:
+        lm = linearize(trim(PitchModel(v, op)))
+    except TrimError as exc:
+        return VariantCheck("cavitator", vehicle.components.cavitator, other, None, None, f"no trim: {exc}")
+    if not (np.all(np.isfinite(lm.A)) and np.all(np.isfinite(lm.B))):
+        return VariantCheck("cavitator", vehicle.components.cavitator, other, None, None,
+                            "no finite linearization at its trim")
+    return VariantCheck("cavitator", vehicle.components.cavitator, other, np.linalg.eigvals(lm.A),
+                        np.linalg.eigvals(lm.A - lm.B @ np.asarray(K, dtype=float)))
+
+
+@dataclass(frozen=True)
 class SimJob:
     """Everything ``supercav simulate`` computes.
 
@@ -115,7 +170,8 @@ class SimJob:
     ``check_step``); ``check`` the run against the range of its model (:class:`RunCheck`); ``warnings``
     one sentence per finding (an unsafe given step, deflections beyond the force model, the hull through
     the cavity wall, planing beyond its formula, an outcome that changes at half the step), each also
-    issued as a :class:`SimulationWarning`.
+    issued as a :class:`SimulationWarning`; ``variant`` the same gain under the other reading of the
+    benchmark cavitator (:func:`variant_check`; None for the paper's cavitator).
     """
 
     trim: TrimPoint
@@ -131,6 +187,7 @@ class SimJob:
     step_check: StepCheck | None = None
     check: RunCheck | None = None
     warnings: tuple = ()
+    variant: VariantCheck | None = None
 
     @property
     def design(self) -> Controller:
@@ -244,7 +301,8 @@ def run_simulation(vehicle, op, design: DesignSpec, settings: SimulationSettings
         notes.append(f"the outcome changes when the step is halved: {check.message}")
     for note in notes:
         warnings.warn(note, SimulationWarning, stacklevel=2)
-    return SimJob(tp, lm, ctrl, design, settings, actuators, x0, res, lc, step, check, run_check, tuple(notes))
+    return SimJob(tp, lm, ctrl, design, settings, actuators, x0, res, lc, step, check, run_check, tuple(notes),
+                  variant_check(vehicle, op, ctrl.K))
 
 
 def _local_step(nodes, t) -> float:
