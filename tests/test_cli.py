@@ -242,3 +242,47 @@ def test_quick_start_is_two_commands_in_a_virtual_environment():
     assert "pytest" in commands[1] and "minutes" in text.split("## Quick start", 1)[1].split("##", 1)[0]
     ci = (ROOT / ".ci" / "run").read_text()
     assert commands[0] in ci and commands[1] in ci  # CI runs the README's two commands as written
+
+
+# -- issue 13: empty output names, long values ------------------------------------------------------------------
+
+MC_EXAMPLE = str(ROOT / "examples" / "dk2003_montecarlo.toml")
+
+
+@pytest.mark.parametrize("argv", [
+    ["reproduce"], ["analyze", DK], ["simulate", DK, "--t-end", "0.02"],
+    ["montecarlo", MC_EXAMPLE, "--n", "2", "--seed", "1", "--no-figures"],
+    ["schedule", DK, "--speed", "70:80:2", "--sigma", "0.02:0.03:2"],
+])
+@pytest.mark.parametrize("empty", ["", "  "])
+def test_an_empty_out_is_refused_on_one_line(tmp_path, monkeypatch, capsys, argv, empty):
+    """``--out ''`` named the current folder (montecarlo) or silently the default one: refused, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    assert main(argv + ["--out", empty]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out must name a folder, got " in err and "leave --out out" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_empty_json_is_refused_on_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["identify", "--json", ""]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--json must name a file, got ''" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_huge_error_line_is_cut_in_its_middle(tmp_path, monkeypatch, capsys):
+    """The last guard of every message: a check that echoes a 1 MB value still prints one short line, with its
+    start (what is wrong) and its end (the allowed range)."""
+    import supercav.jobs.analyze as job
+    from supercav.io.cli import MAX_ERROR_LINE
+
+    def echoes(cfg):
+        raise ValueError("[x].y must be a number, got " + "7" * 1_000_000 + " (allowed: 0 to 1)")
+
+    monkeypatch.setattr(job, "analyze", echoes)
+    assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 1  # raised in a test: "internal"
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and len(err) < MAX_ERROR_LINE + 300 and "characters cut" in err, len(err)
+    assert "[x].y must be a number" in err and "(allowed: 0 to 1)" in err

@@ -343,3 +343,88 @@ def test_montecarlo_issue_cases(tmp_path, edit, match):
     rc, _, err = run(["montecarlo", str(cfg), "--n", "2", "--seed", "1", "--out", str(tmp_path / "o")])
     assert rc == 2 and err.strip().count("\n") == 0 and re.search(match, err), err
     assert not (tmp_path / "o").exists()
+
+
+# -- issue 13: values echoed back cut, the messages that did not help --------------------------------------------
+
+#: A 1 MB value of each kind (a string, a list) put in place of a configuration value.
+LONG_VALUES = {"a 1 MB string": "x" * 1_000_000, "a list of 20,000 numbers": [0.25] * 20_000}
+#: Longest error line allowed for a long value: the message with the value cut to about 60 characters.
+SHORT_LINE = 600
+#: Messages of numpy/Python that reached users and name neither the key nor its range.
+UNHELPFUL = ("SVD did not converge", "unhashable type", "Maximum allowed size exceeded",
+             "cannot convert float NaN to integer", "setting an array element with a sequence", "Unable to allocate")
+
+
+def _every_key_once():
+    """``(example stem, path)`` for every key of the examples, each key once (its first example)."""
+    seen = {}
+    for stem, text in EXAMPLES.items():
+        for path, _ in _leaves(tomllib.loads(text)):
+            seen.setdefault(path, stem)
+    return [(stem, path) for path, stem in seen.items()]
+
+
+def _argv(stem, cfg, out):
+    if "montecarlo" in stem:
+        return ["montecarlo", str(cfg), "--n", "2", "--seed", "1", "--out", str(out), "--no-figures"]
+    return ["analyze", str(cfg), "--out", str(out)]
+
+
+@pytest.mark.parametrize("kind", list(LONG_VALUES))
+def test_a_long_value_anywhere_is_echoed_cut(tmp_path, kind):
+    """Every key of every example set to a 1 MB value: refused on one short line (or accepted: a free-text
+    value), never echoed back whole."""
+    bad = []
+    for k, (stem, path) in enumerate(_every_key_once()):
+        data = tomllib.loads(EXAMPLES[stem])
+        _get(data, path)[path[-1]] = LONG_VALUES[kind]
+        cfg = tmp_path / f"c{k}.toml"
+        cfg.write_text(dumps(data))
+        rc, _, err = run(_argv(stem, cfg, tmp_path / f"o{k}"))
+        lines = err.strip().splitlines()
+        errors = [ln for ln in lines if "error" in ln]
+        if rc not in (0, 2) or (rc == 2 and (len(errors) != 1 or len(errors[0]) > SHORT_LINE)) or \
+                any(u in err for u in UNHELPFUL):
+            bad.append(f"{'.'.join(path)}: exit {rc}: {(errors or lines or [''])[-1][:200]} ({len(err)} chars)")
+        cfg.unlink()
+    assert not bad, "\n".join(bad)
+
+
+_MC = "dk2003_montecarlo"
+_CORR = "\n[uncertainty.correlation]\nparameters = [\"mass.mass\", \"mass.cg_station\"]\nmatrix = "
+
+
+@pytest.mark.parametrize("stem, edit, match", [
+    # a list of 100,000 weights for 4 feedback states: a 100,000 x 100,000 matrix was allocated (MemoryError)
+    (_MC, ('feedback_states = ["z", "theta", "w", "q"]', 'feedback_states = ["z", "theta", "w", "q"]\nlqr_q = '
+           + json.dumps([1.0] * 100_000)), r"lqr_q needs 4 entries \(one per feedback state z, theta, w, q\) and "
+                                           r"lqr_r 2 \(one per input\), got 100000 in lqr_q"),
+    # a ragged correlation matrix: numpy's 'setting an array element with a sequence ... inhomogeneous shape'
+    (_MC, (None, _CORR + "[[1.0, 0.5], [0.5]]"),
+     r"\[uncertainty.correlation\]: matrix must be 2x2 finite numbers \(a row and a column per listed parameter\), "
+     r"got \(\(1.0, 0.5\), \(0.5,\)\)"),
+    (_MC, (None, _CORR + "[[1.0, 1e300], [1e300, 1.0]]"),
+     r"matrix must be 2x2 finite numbers in \[-1, 1\] \(correlations; positive definite\)"),
+    (_MC, ('kinematics = "small-angle"', 'kinematics = "' + "k" * 1_000_000 + '"'),
+     r"Components.kinematics must be one of exact, small-angle; got 'k{59}\.\.\.$"),
+    (_MC, ('step_input = "delta_c"', "step_input = " + json.dumps([0.5] * 100_000)),
+     r"\[montecarlo\].step_input must be a string, got \[0.5, 0.5, .{30,50}\.\.\.$"),
+    (_MC, ('distribution = "lognormal"', 'distribution = "' + "d" * 1_000_000 + '"'),
+     r"distribution must be one of normal, .* got 'd{59}\.\.\.$"),
+    (_MC, ('[uncertainty."mass.mass"]', '[uncertainty."' + "m" * 1_000_000 + '"]'), r"unknown parameter 'm{59}\.\.\."),
+    (_MC, ("chunk_size = 1000", "chunk_size = " + json.dumps("c" * 1_000_000)),
+     r"\[montecarlo\].chunk_size must be an integer >= 1, got 'c{59}\.\.\.$"),
+    (_MC, ("chunk_size = 1000", "chunk_size = nan"), r"\[montecarlo\].chunk_size must be an integer >= 1, got nan"),
+    (_MC, ("count = 2", "count = nan"), r"\[fins\].count must be an integer in \[1, 64\], got nan"),
+    (_MC, ("initial_w = 1.0", "initial_w = nan"), r"\[simulation\].initial_w must be finite, got nan"),
+])
+def test_messages_name_the_key_the_value_cut_and_the_range(tmp_path, stem, edit, match):
+    cfg = tmp_path / "c.toml"
+    assert edit[0] is None or edit[0] in EXAMPLES[stem]
+    cfg.write_text(EXAMPLES[stem] + edit[1] + "\n" if edit[0] is None else EXAMPLES[stem].replace(*edit, 1))
+    for nl in ([], ["--nonlinear"]):
+        rc, _, err = run(_argv(stem, cfg, tmp_path / "o") + nl)
+        line = err.strip().splitlines()[-1]
+        assert rc == 2 and err.count("error") == 1 and len(line) < SHORT_LINE, (nl, len(err), line[:300])
+        assert re.search(match, line) and not any(u in err for u in UNHELPFUL), line[:300]

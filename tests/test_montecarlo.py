@@ -313,7 +313,7 @@ def test_cli_gain_file_and_bad_input(tmp_path):
         _run_cli(["montecarlo", str(bad), "--n", "4", "--seed", "0", "--out", str(tmp_path / "b")])
     with pytest.raises(ValueError, match="no \\[uncertainty\\] section"):
         _run_cli(["montecarlo", str(EXAMPLES / "paper.toml"), "--n", "4", "--seed", "0", "--out", str(tmp_path)])
-    with pytest.raises(ValueError, match="--n must be >= 1"):
+    with pytest.raises(ValueError, match=r"--n must be an integer in \[1, 1e\+12\], got 0"):
         _run_cli(["montecarlo", str(EXAMPLES / "paper_montecarlo.toml"), "--n", "0", "--seed", "0"])
 
 
@@ -349,3 +349,117 @@ def test_numerics_import_without_matplotlib():
             "import supercav.montecarlo, supercav.montecarlo.runner, supercav.montecarlo.summary, "
             "supercav.uncertainty, supercav.io.cli_montecarlo\n")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# -- sizes that cannot work (issue 13, item 3) ------------------------------------------------------------------
+
+def _main_within(argv, seconds=60):
+    """The command line in process; a run past ``seconds`` fails the test (it was not refused up front)."""
+    import contextlib
+    import io
+    import signal
+
+    from supercav.io.cli import main
+
+    def late(signum, frame):
+        raise AssertionError(f"not refused within {seconds} s: {argv}")
+
+    out, err = io.StringIO(), io.StringIO()
+    old = signal.signal(signal.SIGALRM, late)
+    signal.alarm(seconds)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            rc = main(argv)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    return rc, err.getvalue()
+
+
+MC_DK = str(EXAMPLES / "dk2003_montecarlo.toml")
+
+
+def test_a_run_that_cannot_fit_is_refused_at_once_with_its_estimate(tmp_path):
+    """10^12 samples: a table of 10^12 x 31 x 8 bytes = 248 TB, in memory for the summary: refused before any
+    work, with the estimate and the largest run this machine holds (it used to start and run for years)."""
+    out = tmp_path / "big"
+    rc, err = _main_within(["montecarlo", MC_DK, "--n", "1000000000000", "--seed", "1", "--out", str(out)])
+    lines = [ln for ln in err.splitlines() if "error" in ln]
+    assert rc == 2 and len(lines) == 1, err
+    line = lines[0]
+    assert "--n 1000000000000 cannot fit" in line and "248 TB" in line and "31 columns x 8 bytes" in line
+    assert "of memory" in line and "of one core" in line and "allowed here --n in [1, " in line
+    assert not out.exists()
+
+
+def test_more_than_the_largest_run_is_refused_with_its_estimate(tmp_path):
+    rc, err = _main_within(["montecarlo", MC_DK, "--n", "100000000000000", "--seed", "1", "--out", str(tmp_path / "o")])
+    assert rc == 2 and err.count("error") == 1, err
+    assert "--n must be an integer in [1, 1e+12]" in err and "24.8 PB" in err and "years of one core" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_estimate_and_the_limit(dk_problem, tmp_path, monkeypatch):
+    import supercav.montecarlo.runner as runner
+
+    cols = len(record_columns(dk_problem))
+    est = runner.estimate_run(dk_problem, 10**6)
+    assert (est.columns, est.table_bytes, est.memory_bytes, est.disk_bytes) == (cols, 8 * cols * 10**6,
+                                                                                 8 * cols * 10**6, 16 * cols * 10**6)
+    assert est.cpu_s == pytest.approx(10**6 * runner.SAMPLE_CPU_S)
+    monkeypatch.setattr(runner, "_physical_memory", lambda: 8 * cols * 30)  # room for the table of 30 samples
+    assert len(run_montecarlo(dk_problem, 30, 1, progress=_quiet(30)).columns["index"]) == 30
+    with pytest.raises(ValueError, match=r"--n 31 cannot fit: .* this machine has .* allowed here --n in \[1, 30\]$"):
+        run_montecarlo(dk_problem, 31, 1)
+    monkeypatch.setattr(runner, "_physical_memory", lambda: None)
+    monkeypatch.setattr(runner, "_free_disk", lambda path: 2 * 8 * cols * 20)  # chunks and table of 20 samples
+    with pytest.raises(ValueError, match=r"--n 21 cannot fit: .* of disk are free in .* allowed here --n in \[1, 20\]"):
+        run_montecarlo(dk_problem, 21, 1, out=tmp_path / "o")
+    assert not (tmp_path / "o").exists()
+    run_montecarlo(dk_problem, 20, 1, out=tmp_path / "o")
+
+
+def test_chunks_are_generated_lazily():
+    import types
+
+    from supercav.montecarlo.runner import chunk_bounds
+
+    g = chunk_bounds(10**12, 1)
+    assert isinstance(g, types.GeneratorType) and next(g) == (0, 1) and next(g) == (1, 2)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["montecarlo", MC_DK, "--n", "4", "--seed", "1", "--chunk-size", str(2**63 - 1)],
+     r"--chunk-size must be an integer in \[1, 1e\+07\], got 9223372036854775807"),
+    (["montecarlo", MC_DK, "--n", "4", "--seed", "1", "--chunk-size", "0"], r"--chunk-size must be an integer in \[1"),
+    (["montecarlo", MC_DK, "--n", "4", "--seed", "1", "--workers", "100000"],
+     r"--workers must be an integer in \[1, 1024\], got 100000"),
+    (["schedule", MC_DK, "--speed", "60:90:99999999999999", "--sigma", "0.02:0.03:2"],
+     r"--speed must have at most 1000 points \(a design at each\), got N = 99999999999999"),
+    (["schedule", MC_DK, "--speed", "60:90:2", "--sigma", "0.02:0.03:9999999999999999999999"],
+     r"--sigma must have at most 1000 points"),
+    (["schedule", MC_DK, "--speed", "70:80:2", "--sigma", "0.02:0.03:2", "--ramp", "70:80:1", "--ramp-segments",
+      "1000000000"], r"--ramp-segments must be >= 1 and <= 100000 .* got 1000000000"),
+    (["schedule", MC_DK, "--speed", "70:80:2", "--sigma", "0.02:0.03:2", "--ramp", "70:80:1", "--ramp-segments",
+      "1e9"], r"--ramp-segments: invalid int value: '1e9'"),
+])
+def test_sizes_that_cannot_work_are_refused_on_one_line(tmp_path, argv, match):
+    import re
+
+    rc, err = _main_within(argv + ["--out", str(tmp_path / "o")], 30)
+    assert rc == 2 and err.count("error") == 1 and re.search(match, err), err
+    assert not (tmp_path / "o").exists()
+
+
+def test_nonlinear_initial_offsets_are_checked_as_simulate_checks_them():
+    """make_problem(nonlinear=True) checks the offsets with simulate's check (a NaN disturbance was accepted)."""
+    cfg = load_config(EXAMPLES / "dk2003_montecarlo.toml")
+    ctrl = nominal_controller(cfg)
+    for bad, match in ((float("nan"), r"\[simulation\] initial offset of 'w' must be a number in \[-1500, 1500\]"),
+                       (1e9, r"initial offset of 'w' must be a number in"), ([1.0], "got \\[1.0\\]")):
+        with pytest.raises(ValueError, match=match):
+            make_problem(cfg.vehicle, cfg.op, cfg.uncertainty, cfg.montecarlo, ctrl, actuators=cfg.actuators,
+                         nonlinear=True, initial={"w": bad})
+    with pytest.raises(ValueError, match=r"\[simulation\] initial offset of 'w'"):
+        from supercav.jobs.spec import SimulationSettings
+        SimulationSettings(initial=(("w", float("nan")),))

@@ -19,6 +19,7 @@ from supercav._progress import Progress
 from supercav.io.cli import main
 from supercav.io.cli_montecarlo import load_problem
 from supercav.io.outputs import MARKER, OutputFolder, default_out
+from supercav.montecarlo.chunks import ChunkRecomputed
 from supercav.montecarlo.runner import run_montecarlo
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -212,7 +213,8 @@ def test_resume_never_reuses_a_foreign_chunk(problem, tmp_path):
     run_montecarlo(problem, 8, 2, out=b, chunk_size=4)
     name = "chunk-0000000000004-0000000000008.npz"
     shutil.copy(b / "chunks" / name, a / "chunks" / name)  # a seed-2 chunk in the seed-1 folder
-    res = run_montecarlo(problem, 8, 1, out=a, chunk_size=4, resume=True)
+    with pytest.warns(ChunkRecomputed, match="another run"):
+        res = run_montecarlo(problem, 8, 1, out=a, chunk_size=4, resume=True)
     assert (res.computed, res.reused) == (1, 1) and "another run (seed differs)" in res.recomputed[0]
     for c in ref.columns:
         x, y = np.asarray(ref.columns[c]), np.asarray(res.columns[c])
@@ -311,6 +313,7 @@ def test_a_chunk_of_another_run_is_rejected(problem, tmp_path, other, why):
             problem, settings=dataclasses.replace(problem.settings, sampler=other["sampler"]))
         run_montecarlo(prob, other.get("n", 8), other.get("seed", 1), out=b, chunk_size=4)
         shutil.copy(b / "chunks" / name, a / "chunks" / name)
-    res = run_montecarlo(problem, 8, 1, out=a, chunk_size=4, resume=True)
+    with pytest.warns(ChunkRecomputed, match=name):
+        res = run_montecarlo(problem, 8, 1, out=a, chunk_size=4, resume=True)
     assert res.reused == 1 and res.computed == 1 and why in res.recomputed[0]
     assert {(s["seed"], s["n"], s["digest"]) for s in _chunk_stamps(a)} == {(1, 8, problem.digest())}

@@ -22,7 +22,7 @@ from numbers import Real
 
 import numpy as np
 
-__all__ = ["finite", "positive", "nonnegative", "sign", "finite_array", "require", "collecting", "Collector",
+__all__ = ["brief", "finite", "positive", "nonnegative", "sign", "finite_array", "require", "collecting", "Collector",
            "is_batch", "as_value", "stack_last", "take_samples"]
 
 _COLLECTOR: contextvars.ContextVar = contextvars.ContextVar("supercav_validation_collector", default=None)
@@ -148,19 +148,30 @@ def _real(owner: str, name: str, value, unit: str):
     return float(value)
 
 
-def _short(value, limit: int = 60) -> str:
+def brief(value, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters with an ellipsis: how an error message echoes a value (a
+    1 MB value is never echoed back whole).
+
+    Examples
+    --------
+    >>> brief([0.5] * 1000, 20)
+    '[0.5, 0.5, 0.5, 0.5,...'
+    """
     text = repr(value)
     return text if len(text) <= limit else text[:limit] + "..."
+
+
+_short = brief
 
 
 def finite(owner: str, name: str, value, unit: str):
     """Check a finite real number (or array of them); returns it as float (or float array)."""
     v = _real(owner, name, value, unit)
     if isinstance(v, np.ndarray):
-        require(~np.isfinite(v), lambda i: f"{owner}.{name} must be finite [{unit}], got {_pick(v, i)!r}")
+        require(~np.isfinite(v), lambda i: f"{owner}.{name} must be finite [{unit}], got {brief(_pick(v, i))}")
         return v
     if not math.isfinite(v):
-        require(True, lambda i: f"{owner}.{name} must be finite [{unit}], got {v!r}")
+        require(True, lambda i: f"{owner}.{name} must be finite [{unit}], got {brief(v)}")
     return v
 
 
@@ -169,10 +180,10 @@ def positive(owner: str, name: str, value, unit: str):
     v = finite(owner, name, value, unit)
     if isinstance(v, float):
         if not v > 0.0 and math.isfinite(v):
-            require(True, lambda i: f"{owner}.{name} must be > 0 [{unit}], got {v!r}")
+            require(True, lambda i: f"{owner}.{name} must be > 0 [{unit}], got {brief(v)}")
         return v
     require(np.logical_not(v > 0.0) & np.isfinite(v),
-            lambda i: f"{owner}.{name} must be > 0 [{unit}], got {float(_pick(v, i))!r}")
+            lambda i: f"{owner}.{name} must be > 0 [{unit}], got {brief(float(_pick(v, i)))}")
     return v
 
 
@@ -181,17 +192,17 @@ def nonnegative(owner: str, name: str, value, unit: str):
     v = finite(owner, name, value, unit)
     if isinstance(v, float):
         if not v >= 0.0 and math.isfinite(v):
-            require(True, lambda i: f"{owner}.{name} must be >= 0 [{unit}], got {v!r}")
+            require(True, lambda i: f"{owner}.{name} must be >= 0 [{unit}], got {brief(v)}")
         return v
     require(np.logical_not(v >= 0.0) & np.isfinite(v),
-            lambda i: f"{owner}.{name} must be >= 0 [{unit}], got {float(_pick(v, i))!r}")
+            lambda i: f"{owner}.{name} must be >= 0 [{unit}], got {brief(float(_pick(v, i)))}")
     return v
 
 
 def sign(owner: str, name: str, value) -> int:
     """Check a sign flag, +1 or -1."""
     if value not in (1, -1) or isinstance(value, bool):
-        raise ValueError(f"{owner}.{name} must be +1 or -1, got {value!r}")
+        raise ValueError(f"{owner}.{name} must be +1 or -1, got {brief(value)}")
     return int(value)
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from supercav._validate import stack_last
+from supercav._validate import brief, stack_last
 from supercav.trimming import TrimPoint
 
 __all__ = ["LinearModel", "linearize", "PAPER_STATES"]
@@ -53,7 +53,7 @@ class LinearModel:
         try:
             idx = [self.state_names.index(s) for s in states]
         except ValueError:
-            raise ValueError(f"unknown state in {states!r}; states are {self.state_names}") from None
+            raise ValueError(f"unknown state in {brief(states)}; states are {self.state_names}") from None
         return LinearModel(self.A[..., idx, :][..., :, idx].copy(), self.B[..., idx, :].copy(), tuple(states),
                            self.input_names, self.point, self.method)
 
@@ -139,7 +139,7 @@ def linearize(point: TrimPoint, *, method: str = "analytic", states=None) -> Lin
     h0 = np.finfo(float).eps ** (1.0 / 3.0)
     hx = h0 * _state_scales(point)
     if method not in ("analytic", "numeric"):
-        raise ValueError(f"method must be 'analytic' or 'numeric', got {method!r}")
+        raise ValueError(f"method must be 'analytic' or 'numeric', got {brief(method)}")
     _warn_near_contact(point, hx[..., model.state_names.index("w")])
     if method == "analytic":
         A, B = model.jacobian(point.x, point.u)

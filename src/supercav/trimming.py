@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from supercav._validate import as_value, require
+from supercav._validate import brief, as_value, require
 from supercav.eom import INPUT_NAMES, PitchModel
 
 INPUT_INDEX = {name: i for i, name in enumerate(INPUT_NAMES)}
@@ -146,10 +146,10 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
     scale = np.stack([weight, weight * v.body.length], axis=-1)
     free = tuple(free)
     if len(free) != 2 or len(set(free)) != 2 or any(f not in _FREE for f in free):
-        raise ValueError(f"trim: free must be two of {', '.join(_FREE)}, got {free!r}")
+        raise ValueError(f"trim: free must be two of {', '.join(_FREE)}, got {brief(free)}")
     fixed_u = np.zeros(2) if inputs is None else np.array([0.0 if a is None else float(a) for a in inputs])
     if not np.all(np.isfinite(fixed_u)) or fixed_u.shape != (2,):
-        raise ValueError(f"trim: inputs must be two finite deflections [rad], got {inputs!r}")
+        raise ValueError(f"trim: inputs must be two finite deflections [rad], got {brief(inputs)}")
     uses_fins = "delta_f" in free or fixed_u[1] != 0.0
     active = np.ones(shape, dtype=bool)
     if uses_fins:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from supercav._validate import as_value, finite, is_batch, nonnegative, positive, require
+from supercav._validate import brief, as_value, finite, is_batch, nonnegative, positive, require
 from supercav.hydro.cavity import BenchmarkCavity, CavityModel, cavity_radius
 from supercav.hydro.fins import immersed_area, span_for_area
 from supercav.hydro.surface import SurfaceReading
@@ -170,7 +170,7 @@ class Fins:
         if self.effectiveness is not None:
             positive("Fins", "effectiveness", self.effectiveness, "-")
         if isinstance(self.count, bool) or not isinstance(self.count, int) or self.count < 1:
-            raise ValueError(f"Fins.count must be an integer >= 1, got {self.count!r}")
+            raise ValueError(f"Fins.count must be an integer >= 1, got {brief(self.count)}")
 
     @property
     def planform_area(self):
@@ -228,9 +228,10 @@ class Components:
     def __post_init__(self):
         for name, allowed in _CHOICES.items():
             if getattr(self, name) not in allowed:
-                raise ValueError(f"Components.{name} must be one of {', '.join(allowed)}; got {getattr(self, name)!r}")
+                raise ValueError(f"Components.{name} must be one of {', '.join(allowed)}; "
+                                 f"got {brief(getattr(self, name))}")
         if not isinstance(self.cavity_memory, bool):
-            raise ValueError(f"Components.cavity_memory must be true or false, got {self.cavity_memory!r}")
+            raise ValueError(f"Components.cavity_memory must be true or false, got {brief(self.cavity_memory)}")
         if self.cavity_memory and self.planing == "none":
             raise ValueError("Components.cavity_memory needs a planing model (it only changes the planing force)")
 
@@ -505,4 +506,4 @@ def preset(name: str) -> tuple[Vehicle, OperatingPoint]:
     try:
         return PRESETS[name]()
     except KeyError:
-        raise ValueError(f"unknown preset {name!r}; available: {', '.join(sorted(PRESETS))}") from None
+        raise ValueError(f"unknown preset {brief(name)}; available: {', '.join(sorted(PRESETS))}") from None

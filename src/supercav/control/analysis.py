@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from supercav._validate import brief
 from supercav.control.core import Controllability, controllability
 from supercav.simulate.linear import first_crossing, step_response
 from supercav.simulate.metrics import exact_step_info
@@ -219,7 +220,7 @@ def frozen_time_stability(A_cl, duration: float, state_names, labels=None) -> Fr
         A = A[None]
     duration = float(duration)
     if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"frozen_time_stability: duration must be > 0 [s], got {duration!r}")
+        raise ValueError(f"frozen_time_stability: duration must be > 0 [s], got {brief(duration)}")
     names = tuple(state_names)
     best = None
     fastest = 0.0

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.control.core import BRYSON_INPUT_SCALE, BRYSON_STATE_SCALE, bryson_weights, loop_margins, lqr, place
 from supercav.control.schedule import GainSchedule, ScheduledStateFeedback, schedule_from_data
 from supercav.simulate.closedloop import constant_policy, linear_state_feedback
@@ -75,7 +76,7 @@ class DesignSpec:
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {brief(self.controller)}")
         if self.poles is not None:
             p = np.asarray(self.poles, dtype=complex)
             if p.ndim != 1 or not np.all(np.isfinite(p)):
@@ -83,9 +84,9 @@ class DesignSpec:
             object.__setattr__(self, "poles", tuple(complex(z) for z in p))
         if self.natural_frequency is not None and not (math.isfinite(self.natural_frequency)
                                                        and self.natural_frequency > 0):
-            raise ValueError(f"[design] natural_frequency must be > 0 [rad/s], got {self.natural_frequency!r}")
+            raise ValueError(f"[design] natural_frequency must be > 0 [rad/s], got {brief(self.natural_frequency)}")
         if not (math.isfinite(self.damping) and self.damping > 0):
-            raise ValueError(f"[design] damping must be > 0 [-], got {self.damping!r}")
+            raise ValueError(f"[design] damping must be > 0 [-], got {brief(self.damping)}")
         object.__setattr__(self, "gain", _floats("gain", self.gain))
         for name in ("lqr_q", "lqr_r"):
             object.__setattr__(self, name, _floats(name, getattr(self, name)))
@@ -274,12 +275,14 @@ def design_controller(lm, spec: DesignSpec, *, poles=None, schedule: GainSchedul
                 f"sigma {op.sigma:g}; re-evaluated at the current speed during the run")
         return _finish("schedule", lm, fb, Ks, note, schedule=sched)
     Q, R = bryson_weights(fb, m)
+    for name, w, k in (("lqr_q", spec.lqr_q, len(fb)), ("lqr_r", spec.lqr_r, m)):
+        if w is not None and len(w) != k:  # checked before the diagonal matrix is built (k x k, not len x len)
+            raise ValueError(f"[design] lqr_q needs {len(fb)} entries (one per feedback state {', '.join(fb)}) and "
+                             f"lqr_r {m} (one per input), got {len(w)} in {name}")
     if spec.lqr_q is not None:
         Q = np.diag(np.asarray(spec.lqr_q, dtype=float))
     if spec.lqr_r is not None:
         R = np.diag(np.asarray(spec.lqr_r, dtype=float))
-    if Q.shape != (len(fb), len(fb)) or R.shape != (m, m):
-        raise ValueError(f"[design] lqr_q needs {len(fb)} entries and lqr_r {m}")
     if spec.controller == "lqr":
         lq = lqr(sub.A, sub.B, Q, R)
         return _finish("lqr", lm, fb, lq.K, "LQR (Bryson's rule weights)" if spec.lqr_q is None else "LQR", design=lq)

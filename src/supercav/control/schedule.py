@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from supercav._validate import collecting
+from supercav._validate import brief, collecting
 from supercav.control.core import bryson_weights, lqr
 from supercav.control.placement import match_poles, place_batch, pole_error
 from supercav.eom import INPUT_NAMES, PitchModel
@@ -175,7 +175,7 @@ def build_schedule(vehicle, op, nominal, speeds, sigmas, controller: str = "plac
         :func:`supercav.control.core.bryson_weights`).
     """
     if controller not in ("place", "lqr"):
-        raise ValueError(f"schedule --controller must be 'place' or 'lqr', got {controller!r}")
+        raise ValueError(f"schedule --controller must be 'place' or 'lqr', got {brief(controller)}")
     speeds = np.asarray(speeds, dtype=float)
     sigmas = np.asarray(sigmas, dtype=float)
     fb = nominal.feedback_states

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from supercav._validate import brief
+
 __all__ = ["immersed_span", "immersed_area", "span_for_area"]
 
 
@@ -74,6 +76,6 @@ def span_for_area(area: float, count: int, chord: float, body_radius: float,
     0.0004
     """
     if np.any(np.asarray(area) <= 0):
-        raise ValueError(f"fin area must be > 0 [m^2], got {area!r}")
+        raise ValueError(f"fin area must be > 0 [m^2], got {brief(area)}")
     out = np.maximum(body_radius, cavity_radius_at_fin) - body_radius + area / (count * chord)
     return float(out) if np.ndim(out) == 0 else out

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from supercav._validate import as_value, sign, stack_last
+from supercav._validate import brief, as_value, sign, stack_last
 
 __all__ = ["SurfaceReading", "SurfaceForce", "surface_force", "surface_terms", "linear_surface_force",
            "linear_surface_terms"]
@@ -92,11 +92,11 @@ class SurfaceReading:
         sign("SurfaceReading", "drag_sign", self.drag_sign)
         if self.incidence_factor not in (1, 2):
             raise ValueError(
-                f"SurfaceReading.incidence_factor must be 1 or 2, got {self.incidence_factor!r}"
+                f"SurfaceReading.incidence_factor must be 1 or 2, got {brief(self.incidence_factor)}"
             )
         if self.resolution_factor not in (0, 1):
             raise ValueError(
-                f"SurfaceReading.resolution_factor must be 0 or 1, got {self.resolution_factor!r}"
+                f"SurfaceReading.resolution_factor must be 0 or 1, got {brief(self.resolution_factor)}"
             )
 
     @property

@@ -18,12 +18,12 @@ import sys
 import time
 import traceback
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from supercav._progress import Progress
-from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, check_output_file, default_out
+from supercav._validate import brief
+from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, check_output_file, out_folder
 
 __all__ = ["main", "build_parser", "normalize_argv", "EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT",
            "EXIT_INTERRUPTED"]
@@ -54,7 +54,7 @@ def check_flag(flag: str, value, lo: float, hi: float, unit: str, why: str, *, c
         (value >= lo if closed else value > lo) and value <= hi
     if not ok:
         raise ValueError(f"{flag} must be {'>=' if closed else '>'} {lo:g} and <= {hi:g} [{unit}] ({why}), "
-                         f"got {value!r}")
+                         f"got {brief(value)}")
     return value
 
 
@@ -83,7 +83,7 @@ def _cmd_reproduce(args) -> int:
         v = getattr(args, dest)
         if v is not None:
             hw[dest] = check_flag(flag, v, lo, hi, unit, why, closed=closed)
-    out = Path(args.out) if args.out else default_out("reproduce")
+    out = out_folder(args.out, "reproduce")
     t0 = time.perf_counter()
     with OutputFolder(out, "reproduce", None, hw, force=args.force) as folder, _progress("reproduce") as bar:
         bar.set_stage("identifying, trimming, linearizing, designing, hardware check")
@@ -116,7 +116,7 @@ def _cmd_analyze(args) -> int:
     from supercav.io.report import write_analysis
     from supercav.jobs.analyze import analyze
 
-    out = Path(args.out) if args.out else default_out("analyze", args.config)
+    out = out_folder(args.out, "analyze", args.config)
     with OutputFolder(out, "analyze", args.config, force=args.force) as folder:
         cfg = load_config(args.config)
         with _progress("analyze") as bar:
@@ -138,11 +138,11 @@ def _parse_matrix(text: str, name: str):
 
     rows = [r.split(",") for r in text.split(";")]
     if len(rows) != 2 or any(len(r) != 2 for r in rows):
-        raise ValueError(f"--{name} must be 2x2 as 'a11,a12;a21,a22', got {text!r}")
+        raise ValueError(f"--{name} must be 2x2 as 'a11,a12;a21,a22', got {brief(text)}")
     m = PrintedMatrix([[s.strip() for s in r] for r in rows])
     if np.any(np.abs(m.values) > MAX_PRINTED_ENTRY):
         raise ValueError(f"--{name} entries must lie in [-{MAX_PRINTED_ENTRY:g}, {MAX_PRINTED_ENTRY:g}] (the entries "
-                         f"of a vehicle's A [1/s, m/s] and B [m/s^2/rad, 1/s^2/rad]), got {text!r}")
+                         f"of a vehicle's A [1/s, m/s] and B [m/s^2/rad, 1/s^2/rad]), got {brief(text)}")
     return m
 
 
@@ -156,7 +156,7 @@ def _cmd_identify(args) -> int:
 
     A = _parse_matrix(args.A, "A") if args.A else PAPER_A
     B = _parse_matrix(args.B, "B") if args.B else PAPER_B
-    if args.json:
+    if args.json is not None:
         check_output_file(args.json, force=args.force, flag="--json", kind_key="cavitator_reading")
     if args.config:
         from supercav.io.config import load_config
@@ -181,7 +181,7 @@ def _cmd_identify(args) -> int:
     ch = ident.checks["A_identity"]
     print(f"A identity residual {ch['relative_residual']:.2e} (rounding bound {ch['rounding_bound']:.2e}); "
           f"fit RMS {best.rms:.2e}; sign mismatch: {', '.join(ident.sign_mismatch) or 'none'}")
-    if args.json:
+    if args.json is not None:
         data = {"params": best.params, "entries": ident.entries, "checks": ident.checks,
                 "cavitator_reading": best.cavitator.name, "fin_reading": best.fins.name}
         atomic_write_text(args.json, json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n")
@@ -199,7 +199,7 @@ def _cmd_simulate(args) -> int:
     from supercav.jobs.spec import MAX_T_END_S
 
     check_flag("--t-end", args.t_end, 0.0, MAX_T_END_S, "s", "an hour of vehicle time at most")
-    out = Path(args.out) if args.out else default_out("simulate", args.config)
+    out = out_folder(args.out, "simulate", args.config)
     options = {"controller": args.controller, "t_end": args.t_end, "schedule": args.schedule,
                "check_step": args.check_step}
     with OutputFolder(out, "simulate", args.config, options, force=args.force) as folder:
@@ -387,7 +387,7 @@ def normalize_argv(argv, parser) -> list:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    text = str(message).strip().splitlines()[0] if str(message).strip() else category.__name__
+    text = _cut(str(message).strip().splitlines()[0]) if str(message).strip() else category.__name__
     print(f"supercav: warning: {text}", file=sys.stderr, flush=True)
 
 
@@ -401,9 +401,22 @@ def _is_ours(exc: BaseException) -> bool:
     return last is not None and str(last.tb_frame.f_globals.get("__name__", "")).startswith("supercav")
 
 
+#: Longest error line printed [characters]: a longer one (a value a check echoed whole) is cut in its middle.
+MAX_ERROR_LINE = 1000
+
+
+def _cut(line: str) -> str:
+    """``line`` cut in its middle to :data:`MAX_ERROR_LINE` characters: the start (what) and the end (the allowed
+    range) are kept."""
+    if len(line) <= MAX_ERROR_LINE:
+        return line
+    half = MAX_ERROR_LINE // 2 - 20
+    return f"{line[:half]} ...[{len(line) - 2 * half} characters cut]... {line[-half:]}"
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
+    return _cut(text.splitlines()[0] if text else type(exc).__name__)
 
 
 def main(argv=None) -> int:

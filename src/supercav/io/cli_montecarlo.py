@@ -12,13 +12,16 @@ writes (a second writer is refused), and a folder holding a Monte Carlo run is r
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
 
+from supercav._atomic import output_set
 from supercav._progress import Progress
+from supercav._validate import brief
 from supercav.io.config import load_config, load_controller_data, load_schedule
-from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, default_out
+from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, out_folder
 from supercav.jobs.montecarlo import nominal_controller, problem_from_config
 from supercav.uncertainty import is_actuator_path
 
@@ -32,6 +35,8 @@ def _say(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+#: Most points of a grid of ``schedule`` (a design at each).
+MAX_GRID_POINTS = 1000
 #: Upper bounds of the grids of ``schedule``: (bound, unit, reason).
 _GRID_BOUNDS = {"speed": (1500.0, "m/s", "the model is incompressible: below the speed of sound in water"),
                 "sigma": (1.0, "-", "a supercavity needs a small cavitation number")}
@@ -47,18 +52,22 @@ def parse_range(text: str, name: str) -> np.ndarray:
             num = int(parts[2])
             if num < 1:
                 raise ValueError
+            if num > MAX_GRID_POINTS:  # before the grid is built: N = 1e14 is refused, not allocated
+                raise ValueError(f"--{name} must have at most {MAX_GRID_POINTS} points (a design at each), got "
+                                 f"N = {brief(num)} in {brief(text)}")
             vals = np.linspace(float(parts[0]), float(parts[1]), num)
         else:
             raise ValueError
-    except ValueError:
-        raise ValueError(f"--{name} must be A:B:N (N >= 1 points from A to B) or one value, got {text!r}") from None
+    except ValueError as exc:
+        if str(exc).startswith("--"):
+            raise
+        raise ValueError(f"--{name} must be A:B:N (N >= 1 points from A to B) or one value, "
+                         f"got {brief(text)}") from None
     hi, unit, why = _GRID_BOUNDS[name]
     if not np.all(np.isfinite(vals)) or np.any(vals <= 0) or np.any(vals > hi):
-        raise ValueError(f"--{name} values must be > 0 and <= {hi:g} [{unit}] ({why}), got {text!r}")
-    if len(vals) > 1000:
-        raise ValueError(f"--{name} must have at most 1000 points (a design at each), got {len(vals)}")
+        raise ValueError(f"--{name} values must be > 0 and <= {hi:g} [{unit}] ({why}), got {brief(text)}")
     if np.any(np.diff(vals) <= 0):
-        raise ValueError(f"--{name} must increase (A < B), got {text!r}")
+        raise ValueError(f"--{name} must increase (A < B), got {brief(text)}")
     return vals
 
 
@@ -70,10 +79,10 @@ def parse_ramp(text: str) -> tuple[float, float, float]:
             raise ValueError
         a, b, t = (float(v) for v in parts)
     except ValueError:
-        raise ValueError(f"--ramp must be A:B:T (speed from A to B m/s over T s), got {text!r}") from None
+        raise ValueError(f"--ramp must be A:B:T (speed from A to B m/s over T s), got {brief(text)}") from None
     if not all(np.isfinite([a, b, t])) or min(a, b, t) <= 0 or a == b or max(a, b) > 1500 or t > 3600:
         raise ValueError(f"--ramp needs speeds 0 < A, B <= 1500 [m/s] (below the speed of sound in water), A != B, "
-                         f"and a duration 0 < T <= 3600 [s], got {text!r}")
+                         f"and a duration 0 < T <= 3600 [s], got {brief(text)}")
     return a, b, t
 
 
@@ -144,17 +153,17 @@ def _previous_run(out: Path):
 def cmd_montecarlo(args) -> int:
     """Run the subcommand; returns the exit code."""
     from supercav.io.tables import write_outputs
-    from supercav.montecarlo.runner import run_montecarlo
+    from supercav.montecarlo.runner import MAX_CHUNK_SIZE, MAX_SAMPLES, run_montecarlo
 
-    if args.n is None or args.n < 1:
-        raise ValueError(f"--n must be >= 1, got {args.n!r}")
+    # --n above MAX_SAMPLES: refused by the runner, with the estimate of the run (it needs the problem's columns)
+    for flag, v, hi in (("--n", args.n, MAX_SAMPLES), ("--workers", args.workers, 1024),
+                        ("--chunk-size", args.chunk_size, MAX_CHUNK_SIZE)):
+        if v is not None and not 1 <= v <= (math.inf if flag == "--n" else hi):
+            raise ValueError(f"{flag} must be an integer in [1, {hi:.0e}], got {brief(v)}" if hi > 1e6 else
+                             f"{flag} must be an integer in [1, {hi}], got {brief(v)}")
     if args.seed is None or args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed!r}")
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers!r}")
-    if args.chunk_size is not None and args.chunk_size < 1:
-        raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size!r}")
-    out = Path(args.out) if getattr(args, "out", None) else default_out("montecarlo", args.config)
+        raise ValueError(f"--seed must be an integer >= 0, got {brief(args.seed)}")
+    out = out_folder(getattr(args, "out", None), "montecarlo", args.config)
     force = getattr(args, "force", False)
     options = {"n": args.n, "seed": args.seed, "controller": args.controller, "nonlinear": args.nonlinear}
     folder = OutputFolder(out, "montecarlo", args.config, options, force=force,
@@ -169,6 +178,8 @@ def cmd_montecarlo(args) -> int:
 
 
 def _montecarlo(args, out, folder, write_outputs, run_montecarlo) -> int:
+    from supercav.montecarlo.runner import RunInterrupted, promote
+
     t0 = time.perf_counter()
     cfg, problem = load_problem(args.config, controller=args.controller, nonlinear=args.nonlinear)
     if cfg.vehicle.components.cavity_memory:
@@ -184,21 +195,29 @@ def _montecarlo(args, out, folder, write_outputs, run_montecarlo) -> int:
              "the actuators); their drawn values are in the table")
     try:
         with Progress(args.n, label="montecarlo", unit="samples") as bar:
+            # commit=False: a previous run's chunks in --out are replaced only once this run's outputs are written
             res = run_montecarlo(problem, args.n, args.seed, out=out, resume=args.resume, workers=args.workers,
                                  scheduler=args.scheduler, chunk_size=args.chunk_size, keep_columns=False,
-                                 progress=bar)
-    except KeyboardInterrupt:
-        kept = len(list((out / "chunks").glob("chunk-*.npz")))
-        _say(f"supercav: interrupted: {kept} finished chunk(s) kept in {out / 'chunks'}; rerun with --resume to "
-             "complete")
+                                 progress=bar, commit=False)
+    except RunInterrupted as exc:
+        staged = exc.folder != out / "chunks"
+        _say(f"supercav: interrupted: {exc.kept} finished chunk(s) kept in {exc.folder}"
+             + (f" (the previous run in {out} is untouched)" if staged else "")
+             + "; rerun the same command with --resume to complete")
         return 130
-    paths = write_outputs(res, problem, out)
-    s = paths["summary_data"]
-    figs = {}
-    if not args.no_figures:
-        from supercav.io.plotting_montecarlo import write_figures
+    except KeyboardInterrupt:  # before or after the chunks (starting or closing a cluster)
+        _say(f"supercav: interrupted: the finished chunks are kept in {out}; rerun the same command with --resume "
+             "to complete")
+        return 130
+    with output_set():  # the table, summary.json and the figures: all or none
+        paths = write_outputs(res, problem, out)
+        figs = {}
+        if not args.no_figures:
+            from supercav.io.plotting_montecarlo import write_figures
 
-        figs = write_figures(res.columns, problem, out)
+            figs = write_figures(res.columns, problem, out)
+    promote(res.folder)  # this run succeeded: its chunks replace the previous run's (if it wrote beside them)
+    s = paths["summary_data"]
     folder.finish([paths["table"], paths["summary"], *figs.values(), out / "chunks"])
     st = s["stability"]
     ci = st["ci95_given_valid"]
@@ -256,8 +275,8 @@ def cmd_schedule(args) -> int:
     nseg = getattr(args, "ramp_segments", None)
     if nseg is not None and not 1 <= nseg <= 100_000:
         raise ValueError(f"--ramp-segments must be >= 1 and <= 100000 (constant-speed pieces, each trimmed and "
-                         f"designed), got {nseg!r}")
-    out = Path(args.out) if getattr(args, "out", None) else default_out("schedule", args.config)
+                         f"designed), got {brief(nseg)}")
+    out = out_folder(getattr(args, "out", None), "schedule", args.config)
     options = {"speed": args.speed, "sigma": args.sigma, "controller": args.controller, "ramp": ramp,
                "ramp_segments": nseg}
     with OutputFolder(out, "schedule", args.config, options, force=getattr(args, "force", False)) as folder:

@@ -48,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.control.design import CONTROLLERS, DesignSpec
 from supercav.control.schedule import GainSchedule, schedule_from_data
 from supercav.hydro.cavity import BenchmarkCavity, CavityModel
@@ -231,7 +232,7 @@ def _cavity(table: dict):
     model = table.pop("model", "paper")
     if not isinstance(model, str) or model not in _CAVITY_KEYS:
         raise ValueError(f"[cavity] model must be 'paper' or 'benchmark', got {_echo(model)}")
-    _check_keys(f"[cavity] (model = {model!r})", table, _CAVITY_KEYS[model])
+    _check_keys(f"[cavity] (model = {brief(model)})", table, _CAVITY_KEYS[model])
     return _build("[cavity]", CavityModel if model == "paper" else BenchmarkCavity, table)
 
 

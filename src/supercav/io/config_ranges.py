@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from supercav._validate import brief
+
 __all__ = ["Range", "RANGES", "check_range", "MAX_LENGTH_M"]
 
 #: Largest length of a vehicle part [m]: beyond any underwater vehicle (the largest submarines are 175 m long).
@@ -107,5 +109,5 @@ def check_range(where: str, section: str, key: str, value: float) -> float:
     """``value`` if it lies in ``RANGES[section][key]`` (or that key has no range); a one-line ValueError else."""
     r = RANGES.get(section, {}).get(key)
     if r is not None and not r.holds(value):
-        raise ValueError(f"{where}.{key} must be {r.text()} ({r.why}), got {value!r}")
+        raise ValueError(f"{where}.{key} must be {r.text()} ({r.why}), got {brief(value)}")
     return value

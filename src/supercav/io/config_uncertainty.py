@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.montecarlo.problem import MonteCarloSettings
 from supercav.uncertainty import (ACTUATOR_INPUTS, Distribution, UncertaintySpec, actuator_target,
                                   continuous_families, family_parameters, is_actuator_path, nominal_value)
@@ -67,7 +68,7 @@ def _num(where: str, key: str, value) -> float:
     except OverflowError:  # an integer beyond the range of a float
         v = math.inf
     if not math.isfinite(v):
-        raise ValueError(f"{where}.{key} must be finite, got {v!r}")
+        raise ValueError(f"{where}.{key} must be finite, got {brief(v)}")
     return v
 
 
@@ -80,10 +81,10 @@ def _normal(path, where, t, nominal, kind):
     if ("std" in t) == ("rel_std" in t):
         raise ValueError(f"{where}: give exactly one of std [parameter unit] or rel_std [-]")
     if "rel_std" in t and t["rel_std"] < 0:
-        raise ValueError(f"{where}: rel_std must be >= 0, got {t['rel_std']!r}")
+        raise ValueError(f"{where}: rel_std must be >= 0, got {brief(t['rel_std'])}")
     std = t["std"] if "std" in t else t["rel_std"] * abs(mean)
     if std < 0:
-        raise ValueError(f"{where}: std must be >= 0, got {std!r}")
+        raise ValueError(f"{where}: std must be >= 0, got {brief(std)}")
     low, high = t.get("low", -math.inf), t.get("high", math.inf)
     if kind == "truncnormal" and "low" not in t and "high" not in t:
         raise ValueError(f"{where}: truncnormal needs low and/or high")
@@ -110,7 +111,7 @@ def _uniform(path, where, t, nominal):
             raise ValueError(f"{where}: give low and high, or one of half_width / rel_half_width")
         hw = t["half_width"] if "half_width" in t else t["rel_half_width"] * abs(nominal)
         if hw < 0:
-            raise ValueError(f"{where}: the half width must be >= 0, got {hw!r}")
+            raise ValueError(f"{where}: the half width must be >= 0, got {brief(hw)}")
         lo, hi = nominal - hw, nominal + hw
     if not lo <= hi:
         raise ValueError(f"{where}: uniform needs low <= high, got low = {lo!r}, high = {hi!r}")
@@ -122,12 +123,12 @@ def _uniform(path, where, t, nominal):
 def _lognormal(path, where, t, nominal):
     median = t.get("median", nominal)
     if not median > 0:
-        raise ValueError(f"{where}: lognormal needs a median > 0, got {median!r}")
+        raise ValueError(f"{where}: lognormal needs a median > 0, got {brief(median)}")
     if "log_std" not in t:
         raise ValueError(f"{where}: lognormal needs log_std [-]")
     s = t["log_std"]
     if not s >= 0:
-        raise ValueError(f"{where}: log_std must be >= 0, got {s!r}")
+        raise ValueError(f"{where}: log_std must be >= 0, got {brief(s)}")
     if s == 0:
         return _const(path, median)
     if s > 20.0:
@@ -165,7 +166,7 @@ def _scipy(path, where, family, t):
         raise ValueError(f"{where}: {family} needs its shape parameter(s) {', '.join(missing)}")
     params = tuple((k, float(t.get(k, 0.0 if k == "loc" else 1.0))) for k in names)
     if dict(params)["scale"] <= 0:
-        raise ValueError(f"{where}: scale must be > 0, got {dict(params)['scale']!r}")
+        raise ValueError(f"{where}: scale must be > 0, got {brief(dict(params)['scale'])}")
     return Distribution(path, family, params, t.get("low", -math.inf), t.get("high", math.inf))
 
 
@@ -279,7 +280,7 @@ def parse_montecarlo(table) -> MonteCarloSettings:
     if isinstance(dt, (int, float)) and isinstance(t_end, (int, float)) and not isinstance(dt, bool) and dt > 0 \
             and (dt > t_end or t_end / dt > 1e8):
         raise ValueError(f"[montecarlo].nonlinear_dt must be <= nonlinear_t_end = {t_end:g} s and give at most 1e8 "
-                         f"steps (>= {t_end / 1e8:.3g} s), got {dt!r}")
+                         f"steps (>= {t_end / 1e8:.3g} s), got {brief(dt)}")
     return MonteCarloSettings(**kw)
 
 

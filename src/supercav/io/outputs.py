@@ -22,8 +22,10 @@ import os
 from pathlib import Path
 
 from supercav._atomic import LOCK_NAME, atomic_write_text, folder_lock
+from supercav._validate import brief
 
-__all__ = ["DEFAULT_ROOT", "MARKER", "KNOWN_OUTPUTS", "default_out", "OutputFolder", "check_output_file"]
+__all__ = ["DEFAULT_ROOT", "MARKER", "KNOWN_OUTPUTS", "default_out", "out_folder", "OutputFolder",
+           "check_output_file"]
 
 #: Folder under which every command has its default output folder.
 DEFAULT_ROOT = "supercav-out"
@@ -41,6 +43,19 @@ def default_out(command: str, config=None) -> Path:
         return Path(DEFAULT_ROOT) / command
     stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in Path(config).stem) or "config"
     return Path(DEFAULT_ROOT) / f"{command}-{stem}"
+
+
+def out_folder(value, command: str, config=None, flag: str = "--out") -> Path:
+    """The output folder of a command: ``value`` (the ``--out`` flag) or, when it is None, :func:`default_out`.
+
+    An empty value (``--out ''``, or only blanks) is refused with one line: it would mean the current
+    folder, which is never meant."""
+    if value is None:
+        return default_out(command, config)
+    if not str(value).strip():
+        raise ValueError(f"{flag} must name a folder, got {brief(str(value))} (leave {flag} out for the default "
+                         f"{default_out(command, config)})")
+    return Path(value)
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -178,6 +193,8 @@ class OutputFolder:
 def check_output_file(path, *, force: bool = False, flag: str = "--json", kind_key: str | None = None) -> Path:
     """Check an output file before the work: its folder writable, not a folder itself, and, unless ``force``,
     not an existing file other than one of this command (a JSON object holding ``kind_key``)."""
+    if not str(path).strip():
+        raise ValueError(f"{flag} must name a file, got {brief(str(path))}")
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{flag} {str(p)!r} is a folder, not a file")

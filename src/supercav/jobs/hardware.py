@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.control import loop_margins
 from supercav.eom import PitchModel
 from supercav.linearization import linearize
@@ -158,7 +159,7 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
         if val is not None:
             hw[key] = float(val)
     if not (hw["control_rate_hz"] > 0 and math.isfinite(hw["control_rate_hz"])):
-        raise ValueError(f"control rate must be > 0 [Hz], got {hw['control_rate_hz']!r}")
+        raise ValueError(f"control rate must be > 0 [Hz], got {brief(hw['control_rate_hz'])}")
     tp = trim(model)
     lm = linearize(tp)
     idx = [lm.state_names.index(s) for s in ("w", "q")]

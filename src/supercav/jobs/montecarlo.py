@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from supercav._validate import brief
 from supercav.control.design import Controller, controller_from_data, design_controller
 from supercav.eom import PitchModel
 from supercav.jobs.spec import Config
@@ -41,7 +42,7 @@ def nominal_controller(cfg: Config, choice: str | None = None, *, schedule=None,
     spec = cfg.design
     if choice is not None:
         if choice not in ("place", "lqr"):
-            raise ValueError(f"--controller must be 'place', 'lqr' or a gain file, got {choice!r}")
+            raise ValueError(f"--controller must be 'place', 'lqr' or a gain file, got {brief(choice)}")
         spec = dataclasses.replace(spec, controller=choice)
     return design_controller(lm, spec, schedule=schedule)  # [design] poles of the wrong count: its one-line error
 

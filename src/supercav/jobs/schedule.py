@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.control.analysis import frozen_time_stability
 from supercav.control.core import bryson_weights
 from supercav.control.design import Controller, DesignSpec, default_feedback_states, design_controller
@@ -109,7 +110,7 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
     if segments is None:
         segments = max(20, int(np.ceil(abs(speed_b - speed_a) / (0.0025 * min(speed_a, speed_b)))))
     if segments < 1:
-        raise ValueError(f"ramp: segments must be >= 1, got {segments!r}")
+        raise ValueError(f"ramp: segments must be >= 1, got {brief(segments)}")
     vehicle = cfg.vehicle.without_cavity_memory()
     speeds = speed_a + (speed_b - speed_a) * (np.arange(segments) + 0.5) / segments
     pieces = []
@@ -263,7 +264,7 @@ def schedule_design(cfg: Config, controller: str | None = None) -> ScheduleDesig
     """
     spec: DesignSpec = cfg.design
     if controller not in (None, "place", "lqr"):
-        raise ValueError(f"schedule --controller must be 'place' or 'lqr', got {controller!r}")
+        raise ValueError(f"schedule --controller must be 'place' or 'lqr', got {brief(controller)}")
     note = ""
     if controller is None:
         if spec.controller in ("place", "lqr"):

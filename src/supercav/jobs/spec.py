@@ -15,9 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.control.design import DesignSpec
 from supercav.montecarlo.problem import MonteCarloSettings
 from supercav.simulate.closedloop import Actuator
+from supercav.simulate.closedloop.spec import INITIAL_BOUNDS, check_initial
 from supercav.uncertainty import UncertaintySpec
 from supercav.vehicle import OperatingPoint, Vehicle
 
@@ -34,29 +36,21 @@ MAX_STEPS = 10**8
 MIN_DT_S = 1e-9
 #: Largest open-loop input step [rad] (45 deg): the force models hold up to it, trim refuses more.
 MAX_STEP_RAD = math.radians(45.0)
-#: Largest initial offset from trim per state: (bound, unit, reason).
-INITIAL_BOUNDS = {
-    "u": (1500.0, "m/s", "the speed of sound in water"), "w": (1500.0, "m/s", "the speed of sound in water"),
-    "q": (1e4, "rad/s", "a pitch rate of 1600 turns per second"), "theta": (math.pi, "rad", "a half turn"),
-    "z": (1e4, "m", "deeper than any ocean"),
-}
-
-
 def _positive(owner, name, v, unit, *, allow_none=False, high=math.inf, why="", low=0.0):
     """``v`` as a float if ``low < v <= high``; a ValueError naming ``owner.name``, the unit, range and reason."""
     if v is None and allow_none:
         return None
     rng = f"> {low:g}" + (f" and <= {high:g}" if math.isfinite(high) else "")
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{owner}.{name} must be a number {rng} [{unit}], got {v!r}")
+        raise ValueError(f"{owner}.{name} must be a number {rng} [{unit}], got {brief(v)}")
     try:
         f = float(v)
     except OverflowError:
         f = math.inf
     if not math.isfinite(f):
-        raise ValueError(f"{owner}.{name} must be a finite number {rng} [{unit}], got {v!r}")
+        raise ValueError(f"{owner}.{name} must be a finite number {rng} [{unit}], got {brief(v)}")
     if not low < f <= high:
-        raise ValueError(f"{owner}.{name} must be {rng} [{unit}]{f' ({why})' if why else ''}, got {v!r}")
+        raise ValueError(f"{owner}.{name} must be {rng} [{unit}]{f' ({why})' if why else ''}, got {brief(v)}")
     return f
 
 
@@ -127,37 +121,30 @@ class SimulationSettings:
                        why=f"at most 1 s and at most t_end = {t_end:g} s")
         if dt is not None and (dt < MIN_DT_S or t_end / dt > MAX_STEPS):
             raise ValueError(f"{o}.dt must be >= {max(MIN_DT_S, t_end / MAX_STEPS):.3g} s here (at least "
-                             f"{MIN_DT_S:g} s, and at most {MAX_STEPS:.0e} steps over t_end = {t_end:g} s), got {dt!r}")
+                             f"{MIN_DT_S:g} s, and at most {MAX_STEPS:.0e} steps over t_end = {t_end:g} s), "
+                             f"got {brief(dt)}")
         object.__setattr__(self, "dt", dt)
         cp = _positive(o, "control_period", self.control_period, "s", allow_none=True, high=10.0,
                        why="a sampled controller slower than 0.1 Hz does not hold a supercavitating vehicle")
         if cp is not None and cp < 1e-7:
-            raise ValueError(f"{o}.control_period must be >= 1e-07 s (a 10 MHz controller), got {cp!r}")
+            raise ValueError(f"{o}.control_period must be >= 1e-07 s (a 10 MHz controller), got {brief(cp)}")
         object.__setattr__(self, "control_period", cp)
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**63:
-            raise ValueError(f"{o}.seed must be an integer in [0, 2^63), got {self.seed!r}")
-        init = self.initial.items() if isinstance(self.initial, dict) else self.initial
-        out = []
-        for k, v in init:
-            bound, unit, why = INITIAL_BOUNDS.get(str(k), (1e6, "state units", "far from any trim"))
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not abs(float(v)) <= bound:
-                raise ValueError(f"{o} initial offset of {k!r} must be a number in [-{bound:g}, {bound:g}] [{unit}] "
-                                 f"({why}), got {v!r}")
-            out.append((str(k), float(v)))
-        object.__setattr__(self, "initial", tuple(sorted(out)))
+            raise ValueError(f"{o}.seed must be an integer in [0, 2^63), got {brief(self.seed)}")
+        object.__setattr__(self, "initial", check_initial(o, self.initial))
         if self.noise_std is not None:
             ns = self.noise_std
             vals = list(ns) if isinstance(ns, (list, tuple)) else [ns]
             for v in vals:
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 100:
                     raise ValueError(f"{o}.noise_std must be >= 0 and <= 100 [state units] (sensor noise, not "
-                                     f"a disturbance), got {ns!r}")
+                                     f"a disturbance), got {brief(ns)}")
             object.__setattr__(self, "noise_std", tuple(float(v) for v in ns) if isinstance(ns, (list, tuple))
                                else float(ns))
         snaps = tuple(float(s) for s in self.snapshots)
         if not all(0 <= s <= MAX_T_END_S for s in snaps):
             raise ValueError(f"{o}.snapshots must be times in [0, {MAX_T_END_S:g}] [s] (the longest run), "
-                             f"got {self.snapshots!r}")
+                             f"got {brief(self.snapshots)}")
         object.__setattr__(self, "snapshots", snaps)
 
     @property

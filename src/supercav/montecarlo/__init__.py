@@ -6,7 +6,8 @@ Modules, by responsibility:
 * :mod:`.evaluate` -- the one evaluator: N samples through the array-valued model, trim, linearization,
   closed-loop poles and exact step metrics, and the nonlinear runs (N = 1 is one sample);
 * :mod:`.nonlinear` -- the settings and columns of the closed-loop nonlinear runs (``--nonlinear``);
-* :mod:`.runner` -- chunked execution in process or on dask.distributed, chunk files, resume, progress;
+* :mod:`.runner` -- chunked execution in process or on dask.distributed, resume, progress, sizing;
+* :mod:`.chunks` -- the chunk files: stamped, checked before reuse, replaced only after a run succeeded;
 * :mod:`.summary` -- summary.json (Wilson intervals, percentiles, worst samples, invalid counts) and the
   Parquet/CSV table.
 

@@ -36,6 +36,7 @@ from supercav.montecarlo import nonlinear as nl
 from supercav.montecarlo.problem import (MonteCarloProblem, MonteCarloSettings, actuator_lags, check_settings,
                                          record_columns)
 from supercav.control.analysis import STEP_T_END_FACTOR
+from supercav.simulate.closedloop.spec import check_initial
 from supercav.simulate.metrics import exact_step_info
 from supercav.trimming import trim
 from supercav.uncertainty import (UncertaintySpec, actuator_overrides, apply_values, check_actuator_values,
@@ -263,7 +264,8 @@ def make_problem(vehicle, op, uncertainty: UncertaintySpec, settings: MonteCarlo
     dt = settings.nonlinear_dt
     if not dt:  # default: resolve the fastest closed-loop pole and every actuator lag
         dt = min([nl.rk4_dt(full, t_end)] + actuator_lags(uncertainty, vehicle, op, acts))
-    dist = tuple(sorted((k, float(v)) for k, v in (initial if initial is not None else {"w": 0.5}).items()))
+    # the check of simulate's [simulation] initial_* (a NaN or out-of-range offset is refused, not run)
+    dist = check_initial("[simulation]", initial if initial is not None else {"w": 0.5})
     for name, _ in dist:
         require(name not in tp.model.state_names, lambda i, nm=name: (
             f"nonlinear disturbance of unknown state {nm!r}; states are {tp.model.state_names}"))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.eom import PitchModel
 from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, RK4_LAMBDA_DT, Actuator, SimulationSpec,
                                           default_step, linear_state_feedback, simulate_closed_loop, step_nodes)
@@ -110,27 +111,27 @@ class NonlinearSpec:
 
     def __post_init__(self):
         if not (math.isfinite(self.t_end) and self.t_end > 0):
-            raise ValueError(f"nonlinear t_end must be > 0 [s], got {self.t_end!r}")
+            raise ValueError(f"nonlinear t_end must be > 0 [s], got {brief(self.t_end)}")
         if not (math.isfinite(self.dt) and 0 < self.dt <= self.t_end):
-            raise ValueError(f"nonlinear dt must be in (0, t_end = {self.t_end:g}] [s], got {self.dt!r}")
+            raise ValueError(f"nonlinear dt must be in (0, t_end = {self.t_end:g}] [s], got {brief(self.dt)}")
         if not (math.isfinite(self.dt_growth) and self.dt_growth >= 1.0):
-            raise ValueError(f"nonlinear dt_growth must be >= 1, got {self.dt_growth!r}")
+            raise ValueError(f"nonlinear dt_growth must be >= 1, got {brief(self.dt_growth)}")
         if not (math.isfinite(self.dt_max_factor) and self.dt_max_factor >= 1.0):
-            raise ValueError(f"nonlinear dt_max_factor must be >= 1, got {self.dt_max_factor!r}")
+            raise ValueError(f"nonlinear dt_max_factor must be >= 1, got {brief(self.dt_max_factor)}")
         if int(self.hold_steps) != self.hold_steps or self.hold_steps < 0:
-            raise ValueError(f"nonlinear hold_steps must be an integer >= 0, got {self.hold_steps!r}")
+            raise ValueError(f"nonlinear hold_steps must be an integer >= 0, got {brief(self.hold_steps)}")
         if not (math.isfinite(self.event_tol) and 0 < self.event_tol < 0.5):
-            raise ValueError(f"nonlinear event_tol must be in (0, 0.5), got {self.event_tol!r}")
+            raise ValueError(f"nonlinear event_tol must be in (0, 0.5), got {brief(self.event_tol)}")
         m = len(self.deflection_limit)
         for name, vals in (("rate_limit", self.rate_limit), ("time_constant", self.time_constant)):
             if len(vals) not in (0, m):
                 raise ValueError(f"nonlinear {name} needs one entry per input ({m}) or none, got {len(vals)}")
         for r in self.rate_limit:
             if r is not None and not (math.isfinite(r) and r > 0):
-                raise ValueError(f"nonlinear rate_limit entries must be > 0 [rad/s] or None, got {r!r}")
+                raise ValueError(f"nonlinear rate_limit entries must be > 0 [rad/s] or None, got {brief(r)}")
         for tau in self.time_constant:
             if not (math.isfinite(tau) and tau >= 0):
-                raise ValueError(f"nonlinear time_constant entries must be >= 0 [s], got {tau!r}")
+                raise ValueError(f"nonlinear time_constant entries must be >= 0 [s], got {brief(tau)}")
             if tau > 0 and self.steps_dt > tau:
                 raise ValueError(f"nonlinear dt = {self.steps_dt:g} s exceeds the actuator time constant {tau:g} s: "
                                  "the explicit RK4 step must be <= every actuator time_constant")

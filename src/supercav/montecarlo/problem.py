@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.control.design import Controller
 from supercav.eom import INPUT_NAMES
 from supercav.montecarlo.nonlinear import DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, NONLINEAR_COLUMNS
@@ -79,27 +80,27 @@ class MonteCarloSettings:
             if v is None and name == "nonlinear_dt":
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise ValueError(f"[montecarlo].{name} must be a number > 0 [s], got {v!r}")
+                raise ValueError(f"[montecarlo].{name} must be a number > 0 [s], got {brief(v)}")
             object.__setattr__(self, name, float(v))
         for name, meaning in (("nonlinear_dt_growth", "1 = equal steps"),
                               ("nonlinear_dt_max_factor", "largest step / nonlinear_dt")):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 1.0):
-                raise ValueError(f"[montecarlo].{name} must be a number >= 1 ({meaning}), got {v!r}")
+                raise ValueError(f"[montecarlo].{name} must be a number >= 1 ({meaning}), got {brief(v)}")
             object.__setattr__(self, name, float(v))
         v = self.nonlinear_hold_steps
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ValueError(f"[montecarlo].nonlinear_hold_steps must be an integer >= 0 (steps of nonlinear_dt "
-                             f"before the growth), got {v!r}")
+                             f"before the growth), got {brief(v)}")
         for name, lo in (("step_samples", 16), ("chunk_size", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ValueError(f"[montecarlo].{name} must be an integer >= {lo}, got {v!r}")
+                raise ValueError(f"[montecarlo].{name} must be an integer >= {lo}, got {brief(v)}")
         if self.sampler not in SAMPLERS:
-            raise ValueError(f"[montecarlo].sampler must be one of {', '.join(SAMPLERS)}, got {self.sampler!r}")
+            raise ValueError(f"[montecarlo].sampler must be one of {', '.join(SAMPLERS)}, got {brief(self.sampler)}")
         for k in ("step_input", "step_output"):
             if not isinstance(getattr(self, k), str):
-                raise ValueError(f"[montecarlo].{k} must be a string, got {getattr(self, k)!r}")
+                raise ValueError(f"[montecarlo].{k} must be a string, got {brief(getattr(self, k))}")
         if self.analysis_states is not None:
             s = self.analysis_states
             if not isinstance(s, (list, tuple)) or not s or not all(isinstance(x, str) for x in s):
@@ -203,11 +204,11 @@ def check_settings(settings: MonteCarloSettings, controller: Controller) -> tupl
     if bad:
         raise ValueError(f"[montecarlo].analysis_states {bad} are not states of the model {names}")
     if settings.step_output not in states:
-        raise ValueError(f"[montecarlo].step_output {settings.step_output!r} must be one of the analysis states "
+        raise ValueError(f"[montecarlo].step_output {brief(settings.step_output)} must be one of the analysis states "
                          f"{states}")
     if settings.step_input not in INPUT_NAMES:
         raise ValueError(f"[montecarlo].step_input must be one of {', '.join(INPUT_NAMES)}, "
-                         f"got {settings.step_input!r}")
+                         f"got {brief(settings.step_input)}")
     return tuple(states)
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import brentq
 
-from supercav._validate import finite_array
+from supercav._validate import brief, finite_array
 from supercav.simulate.response import TimeResponse
 
 __all__ = ["step_values", "step_response", "first_crossing", "EIG_COND_LIMIT"]
@@ -157,7 +157,7 @@ def first_crossing(A, B, u, index: int, level: float, t_max: float, *, samples: 
     W[0, index] = 1.0
     t_max = float(t_max)
     if not (math.isfinite(t_max) and t_max > 0):
-        raise ValueError(f"first_crossing: t_max must be a finite time > 0 [s], got {t_max!r}")
+        raise ValueError(f"first_crossing: t_max must be a finite time > 0 [s], got {brief(t_max)}")
     grid = np.union1d(np.linspace(0.0, t_max, samples), np.geomspace(1e-12 * t_max, t_max, samples))
     with np.errstate(over="ignore", invalid="ignore"):
         vals = np.abs(step_values(A, b, grid, W=W)[0])

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.simulate.linear import EIG_COND_LIMIT, step_values
 
 __all__ = ["StepInfo", "step_info", "MEANINGFUL_FINAL_FRACTION", "PERCENT_LIMIT", "exact_step_info"]
@@ -169,10 +170,10 @@ def step_info(t, y, yfinal=None, *, settling_band: float = 0.02, rise_range=(0.1
     (2.197, 0.0, 3.91)
     """
     if not (0.0 < float(settling_band) < 1.0):
-        raise ValueError(f"settling_band must be in (0, 1), got {settling_band!r}")
+        raise ValueError(f"settling_band must be in (0, 1), got {brief(settling_band)}")
     lo, hi = (float(v) for v in rise_range)
     if not (0.0 <= lo < hi <= 1.0):
-        raise ValueError(f"rise_range must satisfy 0 <= lo < hi <= 1, got {rise_range!r}")
+        raise ValueError(f"rise_range must satisfy 0 <= lo < hi <= 1, got {brief(rise_range)}")
     single, t, y, yf = _check(t, y, yfinal)
     return _info(single, t, y, yf, float(settling_band), lo, hi)
 
@@ -377,7 +378,7 @@ def exact_step_info(A, b, c, *, t_end=None, samples: int = EXACT_SAMPLES, settli
     b2 = np.broadcast_to(np.asarray(b, dtype=float), (N, n))
     c2 = np.broadcast_to(np.asarray(c, dtype=float), (N, n))
     if int(samples) != samples or samples < 16:
-        raise ValueError(f"samples must be an integer >= 16, got {samples!r}")
+        raise ValueError(f"samples must be an integer >= 16, got {brief(samples)}")
     lam, V = np.linalg.eig(A3)
     if np.any(lam.real >= 0):
         raise ValueError("exact_step_info needs asymptotically stable matrices (every eigenvalue in the open left "

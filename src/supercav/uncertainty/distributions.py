@@ -10,6 +10,8 @@ import numpy as np
 import scipy.stats as st
 from scipy.special import ndtr, ndtri
 
+from supercav._validate import brief
+
 __all__ = ["Distribution", "UncertaintySpec", "continuous_families", "family_parameters", "TRUNCATION_LIMIT_STD"]
 
 #: A truncation whose bounds both lie farther than this many standard deviations on one side of
@@ -26,7 +28,7 @@ def continuous_families() -> tuple:
 def _family(name: str):
     dist = getattr(st, name, None) if name in continuous_families() else None
     if dist is None:
-        raise ValueError(f"unknown distribution {name!r}: a continuous family of scipy.stats (e.g. norm, lognorm, "
+        raise ValueError(f"unknown distribution {brief(name)}: a continuous family of scipy.stats (e.g. norm, lognorm, "
                          "uniform, gamma, beta, weibull_min) or one of normal, truncnormal, uniform, lognormal, grid")
     return dist
 
@@ -189,13 +191,18 @@ class UncertaintySpec:
             rand = [d.path for d in self.distributions if d.random]
             bad = [p for p in self.correlated if p not in rand]
             if bad:
-                raise ValueError(f"[uncertainty.correlation]: {bad} are not random parameters of [uncertainty]")
+                raise ValueError(f"[uncertainty.correlation]: {brief(bad)} are not random parameters of [uncertainty]")
             if len(set(self.correlated)) != len(self.correlated):
                 raise ValueError("[uncertainty.correlation]: a parameter is listed twice")
-            C = np.asarray(self.correlation, dtype=float)
             k = len(self.correlated)
-            if C.shape != (k, k) or not np.all(np.isfinite(C)):
-                raise ValueError(f"[uncertainty.correlation]: matrix must be {k}x{k} finite numbers")
+            rows = self.correlation
+            if len(rows) != k or not all(isinstance(r, (list, tuple, np.ndarray)) and len(r) == k for r in rows):
+                raise ValueError(f"[uncertainty.correlation]: matrix must be {k}x{k} finite numbers (a row and a "
+                                 f"column per listed parameter), got {brief(rows)}")
+            C = np.asarray(rows, dtype=float)
+            if not np.all(np.isfinite(C)) or np.any(np.abs(C) > 1.0):
+                raise ValueError(f"[uncertainty.correlation]: matrix must be {k}x{k} finite numbers in [-1, 1] "
+                                 f"(correlations; positive definite), got {brief(rows)}")
             if not np.allclose(C, C.T, rtol=0, atol=1e-12) or not np.allclose(np.diag(C), 1.0, rtol=0, atol=1e-12):
                 raise ValueError("[uncertainty.correlation]: matrix must be symmetric with a unit diagonal")
             if np.min(np.linalg.eigvalsh(C)) <= 1e-12:

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from supercav._validate import require
+from supercav._validate import brief, require
 from supercav.vehicle import Body, Cavitator, Fins, MassProperties, OperatingPoint, Water
 
 __all__ = ["parameter_paths", "nominal_value", "apply_values", "apply_actuators", "actuator_overrides",
@@ -150,7 +150,7 @@ def apply_values(vehicle, op, values: dict):
             raise ValueError("fins.planform_area needs the fin chord and span of the 'paper' fin model")
         a = np.asarray(area, dtype=float)
         require(~(np.isfinite(a) & (a > 0)), lambda i: (
-            f"fins.planform_area must be > 0 [m^2], got {float(a if i is None else a.reshape(-1)[i])!r}"))
+            f"fins.planform_area must be > 0 [m^2], got {brief(float(a if i is None else a.reshape(-1)[i]))}"))
         k = np.sqrt(np.where(a > 0, a, np.nan) / (c0 * s0))
         k = float(k) if k.ndim == 0 else k
         fins["chord"], fins["span"] = c0 * k, s0 * k
@@ -177,10 +177,10 @@ def check_actuator_values(actuators, values: dict) -> None:
             raise ValueError(f"{path}: the configuration has no [actuators]")
         if field == "time_constant":
             require(~(np.isfinite(arr) & (arr >= 0)), lambda i, p=path, a=arr, u=unit: (
-                f"{p} must be >= 0 [{u}], got {float(a if i is None else a.reshape(-1)[i])!r}"))
+                f"{p} must be >= 0 [{u}], got {brief(float(a if i is None else a.reshape(-1)[i]))}"))
         else:
             require(~(np.isfinite(arr) & (arr > 0)), lambda i, p=path, a=arr, u=unit: (
-                f"{p} must be > 0 [{u}], got {float(a if i is None else a.reshape(-1)[i])!r}"))
+                f"{p} must be > 0 [{u}], got {brief(float(a if i is None else a.reshape(-1)[i]))}"))
 
 
 def apply_actuators(actuators, values: dict) -> tuple:

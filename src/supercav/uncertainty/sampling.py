@@ -9,6 +9,7 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 from scipy.stats import qmc
 
+from supercav._validate import brief
 from supercav.uncertainty.distributions import UncertaintySpec
 
 __all__ = ["SAMPLERS", "SAMPLE_BLOCK", "check_seed", "sample_uniforms", "sample_values"]
@@ -25,7 +26,7 @@ _U_MAX = 1.0 - 2.0 ** -53
 def check_seed(seed) -> int:
     """Validate a seed: an integer >= 0."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        raise ValueError(f"seed must be an integer >= 0, got {brief(seed)}")
     return int(seed)
 
 
@@ -62,7 +63,7 @@ def sample_uniforms(seed: int, start: int, stop: int, k: int, sampler: str = "ra
     """
     seed = check_seed(seed)
     if sampler not in SAMPLERS:
-        raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}")
+        raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}, got {brief(sampler)}")
     if not (0 <= start <= stop):
         raise ValueError(f"sample range must satisfy 0 <= start <= stop, got {start}, {stop}")
     m = stop - start
@@ -88,7 +89,7 @@ def sample_uniforms(seed: int, start: int, stop: int, k: int, sampler: str = "ra
             out = eng.random(m)
     else:
         if n is None or stop > n:
-            raise ValueError(f"the lhs sampler needs the run size n >= stop = {stop}, got {n!r}")
+            raise ValueError(f"the lhs sampler needs the run size n >= stop = {stop}, got {brief(n)}")
         out = np.array(_lhs_design(seed, int(n), int(k))[start:stop])
     return np.clip(out, _U_MIN, _U_MAX)
 

@@ -10,6 +10,8 @@ import bisect
 
 import numpy as np
 
+from supercav._validate import brief
+
 
 class History:
     """Past states of one run: cubic Hermite interpolation between its step nodes.
@@ -51,7 +53,7 @@ class History:
         v = np.asarray(self.func(td), dtype=float)
         if v.shape != (self.n,) or not np.isfinite(v).all():
             raise ValueError(f"SimulationSpec.history(t) must return a finite array of shape ({self.n},)"
-                             f" for t < 0, got {v!r} at t = {td:g} s")
+                             f" for t < 0, got {brief(v)} at t = {td:g} s")
         return v
 
     def __call__(self, td: float) -> np.ndarray:

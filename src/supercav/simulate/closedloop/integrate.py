@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from supercav._validate import finite_array
+from supercav._validate import brief, finite_array
 from supercav.simulate.closedloop._grid import node_schedule
 from supercav.simulate.closedloop._history import History
 from supercav.simulate.closedloop._plant import Plant, actuator_arrays
@@ -67,7 +67,7 @@ def _check_model(model):
     if delay is not None:
         if isinstance(delay, bool) or not isinstance(delay, (int, float, np.floating, np.integer)) \
                 or not math.isfinite(float(delay)) or float(delay) < 0:
-            raise ValueError(f"model.delay must be a finite number >= 0 [s] or None, got {delay!r}")
+            raise ValueError(f"model.delay must be a finite number >= 0 [s] or None, got {brief(delay)}")
         delay = float(delay) if float(delay) > 0 else None
     if delay is not None and not callable(getattr(model, "rhs_delayed", None)):
         raise TypeError("a model with a delay must provide rhs_delayed(t, x, u, x_delayed)")
@@ -101,7 +101,7 @@ def _initial(x0, u_trim, index, n, m, names, inames):
     else:
         index = np.asarray(index)
         if index.shape != (N,) or index.dtype.kind not in "iu" or np.any(index < 0):
-            raise ValueError(f"index must be {N} integers >= 0 (one per run), got {index!r}")
+            raise ValueError(f"index must be {N} integers >= 0 (one per run), got {brief(index)}")
     return X0, U0, index, single
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from supercav._validate import brief
 from supercav.simulate.response import TimeResponse
 
 __all__ = ["LimitCycle", "LimitCycleSearch", "find_limit_cycle", "detect_limit_cycle"]
@@ -160,13 +161,13 @@ def find_limit_cycle(result: TimeResponse, signal: str = "w", *, planing_output:
     if result.n_runs is not None:
         raise ValueError("find_limit_cycle needs a single run: use result.run(i) for run i of N runs")
     if not 0.0 <= transient_fraction < 1.0:
-        raise ValueError(f"transient_fraction must be in [0, 1), got {transient_fraction!r}")
+        raise ValueError(f"transient_fraction must be in [0, 1), got {brief(transient_fraction)}")
     if not rtol > 0.0:
-        raise ValueError(f"rtol must be > 0, got {rtol!r}")
+        raise ValueError(f"rtol must be > 0, got {brief(rtol)}")
     if int(min_cycles) != min_cycles or min_cycles < 2:
-        raise ValueError(f"min_cycles must be an integer >= 2, got {min_cycles!r}")
+        raise ValueError(f"min_cycles must be an integer >= 2, got {brief(min_cycles)}")
     if not 0.0 <= hysteresis < 1.0:
-        raise ValueError(f"hysteresis must be in [0, 1), got {hysteresis!r}")
+        raise ValueError(f"hysteresis must be in [0, 1), got {brief(hysteresis)}")
     sig_all = _signal(result, signal)
     contact_all = None
     if planing_output is not None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from supercav._validate import finite_array
+from supercav._validate import brief, finite_array
 
 __all__ = ["LinearStateFeedback", "ConstantPolicy", "linear_state_feedback", "constant_policy",
            "zero_policy", "gain_product"]
@@ -237,5 +237,5 @@ def constant_policy(u) -> ConstantPolicy:
 def zero_policy(n_inputs: int) -> ConstantPolicy:
     """Open-loop policy commanding zero deflection on ``n_inputs`` inputs."""
     if isinstance(n_inputs, bool) or not isinstance(n_inputs, (int, np.integer)) or n_inputs < 1:
-        raise ValueError(f"n_inputs must be an integer >= 1, got {n_inputs!r}")
+        raise ValueError(f"n_inputs must be an integer >= 1, got {brief(n_inputs)}")
     return ConstantPolicy(u=np.zeros(int(n_inputs)))

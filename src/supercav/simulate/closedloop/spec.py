@@ -15,10 +15,41 @@ from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from supercav._validate import finite, nonnegative, positive
+from supercav._validate import brief, finite, nonnegative, positive
 from supercav.simulate.closedloop._grid import step_nodes
 
-__all__ = ["ClosedLoopModel", "DelayedModel", "Actuator", "SimulationSpec", "SaturationSummary"]
+__all__ = ["ClosedLoopModel", "DelayedModel", "Actuator", "SimulationSpec", "SaturationSummary", "INITIAL_BOUNDS",
+           "check_initial"]
+
+#: Largest initial offset from trim per state: (bound, unit, reason).
+INITIAL_BOUNDS = {
+    "u": (1500.0, "m/s", "the speed of sound in water"), "w": (1500.0, "m/s", "the speed of sound in water"),
+    "q": (1e4, "rad/s", "a pitch rate of 1600 turns per second"), "theta": (math.pi, "rad", "a half turn"),
+    "z": (1e4, "m", "deeper than any ocean"),
+}
+
+
+def check_initial(owner: str, initial) -> tuple:
+    """Initial offsets from trim (a dict or ``(state, value)`` pairs) as sorted ``(str, float)`` pairs; a
+    ValueError naming ``owner``, the state, its range (:data:`INITIAL_BOUNDS`) and the value for one that is
+    not a finite number in range.  The one check of the offsets of ``simulate`` and ``montecarlo --nonlinear``.
+
+    Examples
+    --------
+    >>> check_initial("[simulation]", {"w": 1.0, "q": 0})
+    (('q', 0.0), ('w', 1.0))
+    """
+    items = initial.items() if isinstance(initial, dict) else initial
+    out = []
+    for k, v in items:
+        bound, unit, why = INITIAL_BOUNDS.get(str(k), (1e6, "state units", "far from any trim"))
+        ok = not isinstance(v, (bool, np.bool_)) and isinstance(v, (int, float, np.integer, np.floating))
+        if not ok or not abs(float(v)) <= bound:  # NaN fails the comparison
+            text = repr(v)
+            raise ValueError(f"{owner} initial offset of {str(k)[:60]!r} must be a number in [-{bound:g}, {bound:g}] "
+                             f"[{unit}] ({why}), got {text if len(text) <= 60 else text[:60] + '...'}")
+        out.append((str(k), float(v)))
+    return tuple(sorted(out))
 
 
 @runtime_checkable
@@ -103,16 +134,16 @@ def _per_run(owner: str, name: str, value, unit: str, meaning: str, *, allow_non
         arr = np.array(value, dtype=float)
         if arr.size == 0 or not np.all(np.isfinite(arr) & (arr > 0)):
             raise ValueError(f"{owner}.{name} per run must be a non-empty array of finite values > 0"
-                             f" [{unit}] ({meaning}), got {value!r}")
+                             f" [{unit}] ({meaning}), got {brief(value)}")
         arr.setflags(write=False)
         return arr
     try:
         v = finite(owner, name, value, unit)
     except ValueError:
         raise ValueError(f"{owner}.{name} must be a finite number > 0 [{unit}], an array (N,) of them"
-                         f" or None ({meaning}), got {value!r}") from None
+                         f" or None ({meaning}), got {brief(value)}") from None
     if v <= 0.0:
-        raise ValueError(f"{owner}.{name} must be > 0 [{unit}] or None ({meaning}), got {v!r}:"
+        raise ValueError(f"{owner}.{name} must be > 0 [{unit}] or None ({meaning}), got {brief(v)}:"
                          " a limit of zero would lock the actuator; a negative limit has no meaning")
     return v
 
@@ -200,11 +231,11 @@ def _vector_or_scalar(owner, name, value, unit, *, allow_zero: bool, max_ndim: i
             arr = None
     if arr is None or arr.ndim > max_ndim:
         shapes = "a number or a 1-D sequence" + (" or a 2-D array (N, n)" if max_ndim > 1 else "")
-        raise ValueError(f"{owner}.{name} must be {shapes} [{unit}], got {value!r}")
+        raise ValueError(f"{owner}.{name} must be {shapes} [{unit}], got {brief(value)}")
     bad = ~np.isfinite(arr) | ((arr < 0) if allow_zero else (arr <= 0))
     if np.any(bad):
         rng = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{owner}.{name} must be finite and {rng} [{unit}], got {value!r}")
+        raise ValueError(f"{owner}.{name} must be finite and {rng} [{unit}], got {brief(value)}")
     if arr.ndim == 2:
         arr = arr.copy()
         arr.setflags(write=False)
@@ -214,7 +245,7 @@ def _vector_or_scalar(owner, name, value, unit, *, allow_zero: bool, max_ndim: i
 
 def _integer(owner, name, value, low):
     if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-        raise ValueError(f"{owner}.{name} must be an integer >= {low}, got {value!r}")
+        raise ValueError(f"{owner}.{name} must be an integer >= {low}, got {brief(value)}")
     return int(value)
 
 
@@ -314,7 +345,7 @@ class SimulationSpec:
             acts = tuple(self.actuators) if not isinstance(self.actuators, Actuator) else (self.actuators,)
             for i, a in enumerate(acts):
                 if not isinstance(a, Actuator):
-                    raise ValueError(f"{o}.actuators[{i}] must be an Actuator, got {a!r}")
+                    raise ValueError(f"{o}.actuators[{i}] must be an Actuator, got {brief(a)}")
             object.__setattr__(self, "actuators", acts)
         if self.noise_std is not None:
             object.__setattr__(self, "noise_std", _vector_or_scalar(
@@ -327,19 +358,19 @@ class SimulationSpec:
             h = np.asarray(self.history, dtype=float)
             if h.ndim not in (1, 2) or not np.all(np.isfinite(h)):
                 raise ValueError(f"{o}.history must be a finite state array (n,) or (N, n) or a callable"
-                                 f" h(t) -> x, got {self.history!r}")
+                                 f" h(t) -> x, got {brief(self.history)}")
             object.__setattr__(self, "history", h.copy())
         for name in ("dt_growth", "dt_max_factor"):
             v = finite(o, name, getattr(self, name), "-")
             if v < 1.0:
-                raise ValueError(f"{o}.{name} must be >= 1 [-], got {v!r}")
+                raise ValueError(f"{o}.{name} must be >= 1 [-], got {brief(v)}")
             object.__setattr__(self, name, v)
         object.__setattr__(self, "hold_steps", _integer(o, "hold_steps", self.hold_steps, 0))
         if not isinstance(self.locate_kinks, (bool, np.bool_)):
-            raise ValueError(f"{o}.locate_kinks must be True or False, got {self.locate_kinks!r}")
+            raise ValueError(f"{o}.locate_kinks must be True or False, got {brief(self.locate_kinks)}")
         tol = finite(o, "event_tol", self.event_tol, "-")
         if not 0.0 < tol < 0.5:
-            raise ValueError(f"{o}.event_tol must be in (0, 0.5) [fraction of a step], got {tol!r}")
+            raise ValueError(f"{o}.event_tol must be in (0, 0.5) [fraction of a step], got {brief(tol)}")
         object.__setattr__(self, "event_tol", tol)
         if self.growing and any(a.has_state for a in self.actuators or ()):
             raise ValueError(f"{o}: a growing grid (dt_growth, dt_max_factor > 1) needs actuators without"
