@@ -9,7 +9,7 @@ import pytest
 
 from supercav.eom import PitchModel
 from supercav.trimming import TrimError, trim
-from supercav.vehicle import Fins, MassProperties, OperatingPoint
+from supercav.vehicle import MassProperties, OperatingPoint
 
 
 def test_forces_and_moments_by_hand(paper):

@@ -3,7 +3,6 @@
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from supercav.hydro.cavity import BenchmarkCavity, cavity_length, cavity_radius, vapour_cavitation_number
