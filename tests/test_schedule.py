@@ -127,6 +127,14 @@ def test_ramp_check_schedules_the_gain(dk_schedule):
     assert r["peak_dev_w_m_s"] == pytest.approx(0.2) and abs(r["final_dev_w_m_s"]) < 0.2
 
 
+def test_ramp_too_long_refused_with_its_estimate(dk_schedule):
+    # regression: a 3600 s ramp at the RK4 step of a fast closed loop (about 1e8 steps, hours and
+    # gigabytes of history) ran without end; it is refused before any integration, with its estimate
+    cfg, sched = dk_schedule
+    with pytest.raises(ValueError, match=r"ramp: 3600 s .* steps, about .* h and .* GB .* at most 1e\+06 steps"):
+        ramp_check(cfg, sched, 68.0, 82.0, 3600.0)
+
+
 def test_ramp_of_one_piece_is_the_scheduled_simulation(dk_schedule):
     import dataclasses
 

@@ -27,12 +27,18 @@ from supercav.simulate.closedloop import SimulationSpec, linear_state_feedback, 
 from supercav.simulate.response import TimeResponse
 from supercav.trimming import MAX_TRIM_DEFLECTION, trim
 
-__all__ = ["RampCheck", "ramp_check", "RAMP_LAMBDA_DT", "ScheduleDesign", "schedule_design", "ScheduleJob",
+__all__ = ["RampCheck", "ramp_check", "RAMP_LAMBDA_DT", "RAMP_MAX_STEPS", "ScheduleDesign", "schedule_design", "ScheduleJob",
            "run_schedule", "grid_warnings"]
 
 #: ``|lambda| dt`` of the fastest closed-loop pole along the ramp for the default RK4 step
 #: (as :data:`supercav.montecarlo.nonlinear.RK4_LAMBDA_DT`, a little finer: each piece restarts).
 RAMP_LAMBDA_DT = 0.2
+
+#: Most RK4 steps of one ramp run.  A step of the ramp's scalar integrator costs about 0.3 ms
+#: on a 2-core machine and keeps its state and inputs in the history (about 100 bytes), so this
+#: bounds one run to minutes and its history to about 100 MB; a longer ramp is refused with its
+#: estimate before any integration.
+RAMP_MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,7 +98,8 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
         Number of pieces (default: speed steps of at most 0.25 % of the lower speed, at least 20).
     dt : float, optional
         RK4 step [s] (default ``0.2 / max|closed-loop pole|`` over the pieces, at most the
-        ``[simulation] dt``; shortened to divide each piece).
+        ``[simulation] dt``; shortened to divide each piece).  A ramp of more than
+        :data:`RAMP_MAX_STEPS` steps is refused (``ValueError`` with its estimate).
     disturbance : dict, optional
         Offsets from the trim at ``speed_a`` at the start [state units] (default the
         ``[simulation]`` initial offsets).
@@ -133,6 +140,12 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
         taus = [a.time_constant for a in acts if a.time_constant > 0]
         h = min([h] + taus)
     h = seg_t / int(np.ceil(seg_t / h - 1e-9))
+    steps = duration / h
+    if steps > RAMP_MAX_STEPS:
+        raise ValueError(f"ramp: {duration:g} s at the RK4 step {h:.3g} s (|lambda| dt = {RAMP_LAMBDA_DT:g} on the "
+                         f"fastest closed-loop pole, {fastest:.4g} rad/s) is {steps:.3g} steps, about "
+                         f"{steps * 3e-4 / 3600:.3g} h and {steps * 100 / 1e9:.3g} GB of history per run; at most "
+                         f"{RAMP_MAX_STEPS:.0e} steps are allowed: a ramp of at most {RAMP_MAX_STEPS * h:.3g} s")
     x = pieces[0][1].x.copy()
     dist = dict(cfg.simulation.initial_offsets if disturbance is None else disturbance)
     for name, val in dist.items():
