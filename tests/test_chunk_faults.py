@@ -1,7 +1,8 @@
 """Fault injection into the Monte Carlo chunk cache (issue 13, items 1 and 2).
 
 A small finished run (``examples/dk2003_montecarlo.toml``, 200 samples in 4 chunks of 50) loses its
-``samples.parquet`` and ``summary.json``; one chunk file is damaged (truncated, zero length, a flipped byte,
+table (``samples.parquet``, or ``samples.csv`` without pyarrow) and ``summary.json``; one chunk file is
+damaged (truncated, zero length, a flipped byte,
 a copy of its neighbour, rewritten with fewer rows, restamped by hand, of another run or format, a folder
 in its place) and the run is resumed.  Every fault ends in the uncorrupted run's outputs (the samples table
 byte for byte, the same summary) with one warning naming the file and the reason, or in a one-line refusal
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import importlib.util
 import io
 import json
 import shutil
@@ -25,6 +27,9 @@ import pytest
 
 from supercav.io.cli import main
 from supercav.montecarlo import chunks as chunk_files
+
+#: the per-sample table the run writes: Parquet with pyarrow (the tables extra), CSV without
+TABLE = "samples.parquet" if importlib.util.find_spec("pyarrow") else "samples.csv"
 
 ROOT = Path(__file__).resolve().parents[1]
 MC = str(ROOT / "examples" / "dk2003_montecarlo.toml")
@@ -164,7 +169,7 @@ def _damaged_copy(runs, tmp_path) -> Path:
     ref, _ = runs
     d = tmp_path / "run"
     shutil.copytree(ref, d)
-    (d / "samples.parquet").unlink()
+    (d / TABLE).unlink()
     (d / "summary.json").unlink()
     return d
 
@@ -182,10 +187,10 @@ def test_a_bad_chunk_is_recomputed_with_one_warning(runs, tmp_path, fault):
     assert len(warned) == 1 and VICTIM in warned[0] and why in warned[0] and "recomputed" in warned[0], err
     assert "computed 1 chunk(s), reused 3" in out
     # the uncorrupted run's outputs: the table byte for byte, the same summary
-    assert (d / "samples.parquet").read_bytes() == (ref / "samples.parquet").read_bytes()
+    assert (d / TABLE).read_bytes() == (ref / TABLE).read_bytes()
     assert json.loads((d / "summary.json").read_text()) == json.loads((ref / "summary.json").read_text())
     # and the chunk is good again: a second resume reuses all four
-    (d / "samples.parquet").unlink()
+    (d / TABLE).unlink()
     rc, out, err = mc(d, "--resume")
     assert rc == 0 and "computed 0 chunk(s), reused 4" in out and "warning" not in err
 
@@ -209,7 +214,7 @@ def test_a_flipped_byte_anywhere_is_caught_or_harmless(runs, tmp_path):
         assert (len(warned) == 1 and VICTIM in warned[0] and "computed 1 chunk(s), reused 3" in out) or \
             (not warned and "computed 0 chunk(s), reused 4" in out), (pos, err, out)
         outcomes.add(bool(warned))
-        assert (d / "samples.parquet").read_bytes() == (ref / "samples.parquet").read_bytes(), pos
+        assert (d / TABLE).read_bytes() == (ref / TABLE).read_bytes(), pos
         shutil.rmtree(tmp_path / str(k))
     assert True in outcomes  # most flips are caught (the few harmless ones are reused)
 
@@ -224,7 +229,7 @@ def test_every_damaged_chunk_is_named_and_recomputed(runs, tmp_path):
     assert rc == 0 and "computed 3 chunk(s), reused 1" in out
     warned = [ln for ln in err.splitlines() if "warning" in ln]
     assert [n for n in NAMES if any(n in w for w in warned)] == [NAMES[0], NAMES[2], NAMES[3]]
-    assert (d / "samples.parquet").read_bytes() == (ref / "samples.parquet").read_bytes()
+    assert (d / TABLE).read_bytes() == (ref / TABLE).read_bytes()
 
 
 def test_a_folder_named_like_a_chunk_is_refused_before_any_work(runs, tmp_path):
@@ -332,7 +337,7 @@ def test_a_failed_fresh_run_leaves_the_finished_run_intact(runs, tmp_path, monke
     clean = tmp_path / "clean"
     assert run(["montecarlo", MC, "--n", str(N), "--seed", "3", "--chunk-size", str(CHUNK), "--out", str(clean),
                 "--no-figures"])[0] == 0
-    assert (d / "samples.parquet").read_bytes() == (clean / "samples.parquet").read_bytes()
+    assert (d / TABLE).read_bytes() == (clean / TABLE).read_bytes()
 
 
 def test_a_fresh_run_replaces_the_previous_chunks_only_when_done(runs, tmp_path):
@@ -373,14 +378,14 @@ def test_a_stale_staging_folder_never_replaces_a_resumed_run(runs, tmp_path, mon
                 "--force", "--no-figures"])[0] == 2
     monkeypatch.undo()
     assert (d / chunk_files.STAGING).is_dir()
-    (d / "samples.parquet").unlink()
+    (d / TABLE).unlink()
     (d / "chunks" / VICTIM).unlink()
     rc, out, err = mc(d, "--resume")
     assert rc == 0 and "computed 1 chunk(s), reused 3" in out, err
     for name in NAMES:
         with np.load(d / "chunks" / name) as z:
             assert json.loads(str(z["__stamp__"]))["seed"] == 1
-    assert (d / "samples.parquet").read_bytes() == (ref / "samples.parquet").read_bytes()
+    assert (d / TABLE).read_bytes() == (ref / TABLE).read_bytes()
 
 
 @pytest.mark.parametrize("case", ["a pipe named like a chunk", "chunks is a file", "the staging name is a file"])
