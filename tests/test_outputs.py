@@ -317,3 +317,58 @@ def test_a_chunk_of_another_run_is_rejected(problem, tmp_path, other, why):
         res = run_montecarlo(problem, 8, 1, out=a, chunk_size=4, resume=True)
     assert res.reused == 1 and res.computed == 1 and why in res.recomputed[0]
     assert {(s["seed"], s["n"], s["digest"]) for s in _chunk_stamps(a)} == {(1, 8, problem.digest())}
+
+
+def _popen(args):
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    return subprocess.Popen([sys.executable, "-m", "supercav", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _wait_for(cond, p, limit=120):
+    t0 = time.time()
+    while time.time() - t0 < limit and p.poll() is None and not cond():
+        time.sleep(0.05)
+    assert p.poll() is None, "the command ended before the signal could be sent"
+
+
+def test_sigterm_ends_like_ctrl_c_and_leaves_no_empty_folder(tmp_path):
+    """A SIGTERM (a batch system's or a container's stop) while a command computes: one line, exit 143, and
+    the output folder it created is removed again, lock included (a SIGTERM used to kill the process where it
+    stood, leaving an empty folder with its lock)."""
+    import signal
+
+    out = tmp_path / "sim"
+    p = _popen(["simulate", str(EXAMPLES / "dk2003.toml"), "--t-end", "20", "--out", str(out)])
+    try:
+        _wait_for(out.exists, p)
+        time.sleep(0.3)
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    lines = [ln for ln in err.splitlines() if ln.startswith("supercav:")]
+    assert p.returncode == 143 and lines == ["supercav: terminated (SIGTERM)"], err[-2000:]
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_sigterm_on_a_monte_carlo_run_keeps_its_chunks(tmp_path):
+    import signal
+
+    out = tmp_path / "mc"
+    p = _popen(["montecarlo", MC, "--n", "1000000", "--seed", "1", "--chunk-size", "100", "--out", str(out),
+                "--no-figures"])
+    try:
+        _wait_for(lambda: bool(list((out / "chunks").glob("chunk-*.npz"))), p)
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 143 and "Traceback" not in err, err[-2000:]
+    assert [ln for ln in err.splitlines() if ln.startswith("supercav:")][-1].startswith("supercav: interrupted:")
+    assert list((out / "chunks").glob("chunk-*.npz"))

@@ -3,7 +3,7 @@
 Exit codes: 0 success; 2 bad input (a check of the input failed, a file cannot be read or written, a
 usage error), on one line of stderr that names the parameter, its unit and range; 1 an internal error (an
 exception that no check of the input raised: a bug), on one line that says so and names the exception,
-with its traceback under ``--debug``; 130 a Ctrl-C, on one line.  Warnings are one line each.
+with its traceback under ``--debug``; 130 a Ctrl-C, 143 a SIGTERM, on one line (:mod:`supercav.io.cli_exit`).  Warnings are one line each.
 
 Every command writes into its own folder (``--out``; default ``supercav-out/<command>[-<config stem>]``,
 :mod:`supercav.io.outputs`) and refuses a folder that holds another run's results unless ``--force``.
@@ -16,25 +16,20 @@ import argparse
 import math
 import sys
 import time
-import traceback
-import warnings
 
 import numpy as np
 
 from supercav._progress import Progress
 from supercav._validate import brief
+from supercav.io.cli_exit import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED,
+                                  MAX_ERROR_LINE, run_command, say as _say, sigterm_as_interrupt)
 from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, check_output_file, out_folder
 
 __all__ = ["main", "build_parser", "normalize_argv", "EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT",
-           "EXIT_INTERRUPTED"]
+           "EXIT_INTERRUPTED", "EXIT_TERMINATED", "MAX_ERROR_LINE"]
 
-EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 #: Largest magnitude of an entry of a printed matrix (``identify --A/--B``) [1/s, m/s^2 per rad, ...].
 MAX_PRINTED_ENTRY = 1e12
-
-
-def _say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 def _version() -> str:
@@ -418,84 +413,17 @@ def normalize_argv(argv, parser) -> list:
     return debug + out
 
 
-def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    text = _cut(str(message).strip().splitlines()[0]) if str(message).strip() else category.__name__
-    print(f"supercav: warning: {text}", file=sys.stderr, flush=True)
-
-
-def _is_ours(exc: BaseException) -> bool:
-    """Was ``exc`` raised by supercav's own code (a check), not inside a library it calls?"""
-    tb = exc.__traceback__
-    last = None
-    while tb is not None:
-        last = tb
-        tb = tb.tb_next
-    return last is not None and str(last.tb_frame.f_globals.get("__name__", "")).startswith("supercav")
-
-
-#: Longest error line printed [characters]: a longer one (a value a check echoed whole) is cut in its middle.
-MAX_ERROR_LINE = 1000
-
-
-def _cut(line: str) -> str:
-    """``line`` cut in its middle to :data:`MAX_ERROR_LINE` characters: the start (what) and the end (the allowed
-    range) are kept."""
-    if len(line) <= MAX_ERROR_LINE:
-        return line
-    half = MAX_ERROR_LINE // 2 - 20
-    return f"{line[:half]} ...[{len(line) - 2 * half} characters cut]... {line[-half:]}"
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return _cut(text.splitlines()[0] if text else type(exc).__name__)
-
-
 def main(argv=None) -> int:
-    """Entry point; returns the exit code (0 success, 2 bad input, 1 internal error, 130 interrupted)."""
+    """Entry point; returns the exit code (0 success, 2 bad input, 1 internal error, 130 interrupted, 143
+    terminated by SIGTERM)."""
     parser = build_parser()
     argv = normalize_argv(sys.argv[1:] if argv is None else argv, parser)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, a usage error (already printed on one line)
         return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_BAD_INPUT
-    debug = args.debug
-    try:
-        with warnings.catch_warnings():
-            warnings.showwarning = _one_line_warning
-            return args.func(args)
-    except KeyboardInterrupt:
-        _say("supercav: interrupted")
-        return EXIT_INTERRUPTED
-    except OSError as exc:  # a file that cannot be read or written: one line naming it
-        if debug:
-            traceback.print_exc()
-        where = f" {exc.filename!r}" if exc.filename else ""
-        _say(f"supercav: error: cannot access{where}: {exc.strerror or _first_line(exc)}")
-        return EXIT_BAD_INPUT
-    except ValueError as exc:
-        if debug:
-            traceback.print_exc()
-        if _is_ours(exc):
-            _say(f"supercav: error: {_first_line(exc)}")
-            return EXIT_BAD_INPUT
-        _say(f"supercav: internal error ({type(exc).__name__} raised inside {_origin(exc)}: {_first_line(exc)}); "
-             "this is a bug: please report it with the command line" + ("" if debug else "; --debug shows the "
-                                                                        "traceback"))
-        return EXIT_INTERNAL
-    except Exception as exc:  # noqa: BLE001 - everything else is a bug, said so on one line
-        if debug:
-            traceback.print_exc()
-        _say(f"supercav: internal error ({type(exc).__name__}: {_first_line(exc)}); this is a bug: please report "
-             "it with the command line" + ("" if debug else "; --debug shows the traceback"))
-        return EXIT_INTERNAL
-
-
-def _origin(exc: BaseException) -> str:
-    tb = exc.__traceback__
-    while tb is not None and tb.tb_next is not None:
-        tb = tb.tb_next
-    return str(tb.tb_frame.f_globals.get("__name__", "?")).split(".")[0] if tb is not None else "?"
+    with sigterm_as_interrupt():
+        return run_command(args.func, args, args.debug)
 
 
 if __name__ == "__main__":  # pragma: no cover
