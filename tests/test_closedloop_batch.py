@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 
 from supercav.simulate.closedloop import (Actuator, SimulationSpec, TimeResponse, constant_policy, gain_product,
                                           linear_state_feedback, simulate_closed_loop, step_nodes, zero_policy)
+from test_closedloop import Oscillator
 
 
 # ---------------------------------------------------------------- test models
@@ -44,20 +45,8 @@ class BatchBounce:
         return {"wall_force": self.force(x)}
 
 
-class Oscillator:
-    """y'' + 2 zeta om y' + om^2 y = om^2 u, scalar-only (1-D arrays)."""
-
-    state_names, input_names = ("w", "q"), ("u",)
-
-    def __init__(self, zeta=0.05, om=2.0):
-        self.zeta, self.om = zeta, om
-
-    def rhs(self, t, x, u):
-        return np.array([x[1], -2 * self.zeta * self.om * x[1] - self.om ** 2 * (x[0] - u[0])])
-
-
 class BatchOscillator(Oscillator):
-    """The same arithmetic on a sample axis."""
+    """The same arithmetic on a sample axis (:class:`Oscillator` is scalar-only: 1-D arrays)."""
 
     batched = True
 

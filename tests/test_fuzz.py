@@ -190,14 +190,14 @@ class Hang(BaseException):
     """A run past :data:`HANG_S` (a BaseException: the command line does not catch it)."""
 
 
-def _alarm(signum, frame):
-    raise Hang(f"a run took more than {HANG_S} s")
+def run(argv, seconds: int = HANG_S) -> tuple[int, str, str]:
+    """The command line in process: (exit code, stdout, stderr); a run past ``seconds`` raises :class:`Hang`."""
+    def alarm(signum, frame):
+        raise Hang(f"a run took more than {seconds} s: {argv}")
 
-
-def run(argv) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(HANG_S)
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(seconds)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             rc = main(argv)

@@ -23,6 +23,7 @@ from supercav.montecarlo.problem import MonteCarloSettings, record_columns
 from supercav.simulate.metrics import step_info
 from supercav.trimming import trim
 from supercav.uncertainty import apply_values, sample_values
+from test_fuzz import run as run_cli_in_process
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -355,25 +356,8 @@ def test_numerics_import_without_matplotlib():
 
 def _main_within(argv, seconds=60):
     """The command line in process; a run past ``seconds`` fails the test (it was not refused up front)."""
-    import contextlib
-    import io
-    import signal
-
-    from supercav.io.cli import main
-
-    def late(signum, frame):
-        raise AssertionError(f"not refused within {seconds} s: {argv}")
-
-    out, err = io.StringIO(), io.StringIO()
-    old = signal.signal(signal.SIGALRM, late)
-    signal.alarm(seconds)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            rc = main(argv)
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-    return rc, err.getvalue()
+    rc, _, err = run_cli_in_process(argv, seconds)
+    return rc, err
 
 
 MC_DK = str(EXAMPLES / "dk2003_montecarlo.toml")
