@@ -55,7 +55,7 @@ from supercav.hydro.surface import (SurfaceForce, linear_surface_force, linear_s
 from supercav.vehicle import OperatingPoint, Vehicle
 
 __all__ = ["STATE_NAMES", "CONSTANT_SPEED_STATES", "INPUT_NAMES", "PitchModel", "Evaluation", "rigid_body_rates",
-           "take_samples", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
+           "gravity_components", "take_samples", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
 
 #: States of the ``speed = "dynamic"`` model (the paper's full pitch plane).
 STATE_NAMES = ("u", "w", "q", "theta", "z")
@@ -71,6 +71,15 @@ BOUND_Q = 100.0
 BOUND_THETA = np.pi / 2
 BOUND_U_OVER_SPEED = 10.0
 BOUND_Z = 1e3
+
+
+def gravity_components(g, theta, small_angle: bool):
+    """Body-axis components ``(g_x, g_z)`` of gravity [m/s^2] at pitch ``theta`` [rad]: ``(g sin theta,
+    g cos theta)``, or ``(g theta, g)`` with small-angle kinematics (the module docstring).  The one place
+    the gravity split is written: the rates and the trim residuals use it alike."""
+    if small_angle:
+        return g * theta, g
+    return g * np.sin(theta), g * np.cos(theta)
 
 
 def rigid_body_rates(p, g, m, iy, ub, w, q, theta, fx, fz_c, fz_f, fz_p):
@@ -99,11 +108,8 @@ def rigid_body_rates(p, g, m, iy, ub, w, q, theta, fx, fz_c, fz_f, fz_p):
     """
     fz = fz_c + fz_f + fz_p                                   # eq. (12): (3) + (9) + planing
     moment = -p.x_c * fz_c - p.x_f * fz_f - p.x_t * fz_p     # eqs. (10) + (11) + planing
-    if p.small_angle:
-        gx, gz, zdot = g * theta, g, w - ub * theta
-    else:
-        st, ct = np.sin(theta), np.cos(theta)
-        gx, gz, zdot = g * st, g * ct, -ub * st + w * ct
+    gx, gz = gravity_components(g, theta, p.small_angle)
+    zdot = w - ub * theta if p.small_angle else -ub * np.sin(theta) + w * np.cos(theta)
     qdot = moment / iy
     wdot = fz / m + q * ub + gz - p.x_ref * qdot
     udot = (fx + p.thrust) / m - q * (w + q * p.x_ref) - gx if p.dynamic_speed else 0.0 * ub

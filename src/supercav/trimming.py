@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from supercav._validate import brief, as_value, require
-from supercav.eom import INPUT_NAMES, PitchModel
+from supercav.eom import INPUT_NAMES, PitchModel, gravity_components
 
 INPUT_INDEX = {name: i for i, name in enumerate(INPUT_NAMES)}
 
@@ -179,7 +179,7 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
         x, u = unpack(p)
         ev, dFz, dM, _ = model.force_partials(x, u)
         theta = x[..., ith]
-        gz = g if model.small_angle else g * np.cos(theta)
+        gz = gravity_components(g, theta, model.small_angle)[1]
         res = np.stack(np.broadcast_arrays(ev.fz + m * gz, ev.moment), axis=-1)
         cols = []
         for name in free:
@@ -245,10 +245,11 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
     tmodel = model
     if model.dynamic_speed:
         theta = x[..., ith]
-        tmodel = model.with_thrust(as_value(-ev.fx + m * g * np.sin(theta)))
+        # the thrust balances the axial force and the weight's axial component (the udot of rigid_body_rates)
+        tmodel = model.with_thrust(as_value(-ev.fx + m * gravity_components(g, theta, model.small_angle)[0]))
         ev = tmodel._evaluate(x, u, partials=False)
     theta = x[..., ith]
-    gz = g if model.small_angle else g * np.cos(theta)
+    gz = gravity_components(g, theta, model.small_angle)[1]
     residual_out = np.stack(np.broadcast_arrays(ev.fz + m * gz, ev.moment), axis=-1)
     if tmodel.dynamic_speed:
         residual_out = np.concatenate([(ev.xdot[..., 0] * m)[..., None], residual_out], axis=-1)
