@@ -134,19 +134,23 @@ class Planing:
         return {"planing_force": self.force(x, abs(x[0]) > self.c)}
 
 
-def planing_reference(model, t_end, x0):
-    """solve_ivp (DOP853, tolerance 1e-13) restarted at every contact event with the mode set."""
-    t, x, events = 0.0, np.array(x0, float), []
+def planing_reference(model, t_end, x0, dense=False, u=0.0):
+    """solve_ivp (DOP853, tolerance 1e-13) restarted at every contact event with the mode set.
+
+    Returns the final state and the event times; with ``dense=True`` also the pieces
+    ``[(solution with dense output, contact), ...]`` between the events.  ``u``: a constant input."""
+    t, x, events, pieces = 0.0, np.array(x0, float), [], []
     contact = abs(x[0]) > model.c
     while True:
         def ev(t, x):
             return abs(x[0]) - model.c
         ev.terminal, ev.direction = True, (-1 if contact else 1)
-        sol = solve_ivp(lambda t, x, c=contact: model.accel(x, c), (t, t_end), x, method="DOP853",
-                        rtol=1e-13, atol=1e-13, events=ev)
+        sol = solve_ivp(lambda t, x, c=contact: model.accel(x, c, u), (t, t_end), x, method="DOP853",
+                        rtol=1e-13, atol=1e-13, events=ev, dense_output=dense)
+        pieces.append((sol, contact))
         t, x = sol.t[-1], sol.y[:, -1]
         if sol.status != 1:
-            return x, np.array(events)
+            return (x, np.array(events), pieces) if dense else (x, np.array(events))
         events.append(t)
         contact = not contact
 
@@ -448,20 +452,65 @@ def test_limit_cycle_of_bounce_matches_closed_form():
     assert cyc.n_cycles >= 3 and cyc.mean["y"] == pytest.approx(0.0, abs=1e-5)
 
 
+def _check_planing_metrics(m, r, cyc, ev, pieces):
+    """The planing fraction and the peak planing force of a limit cycle of ``Planing`` against the
+    reference run (``planing_reference(..., dense=True)``: its events ``ev`` and dense ``pieces``)."""
+    # the contact events of the run are the reference's: RK4 at 1 ms with located events against DOP853 at
+    # 1e-13 (2e-8 s seen; 1e-7 s)
+    t0, t1 = cyc.t_start, cyc.t_end
+    sw = np.asarray(r.events["switching"])
+    assert sw.size == ev.size and np.max(np.abs(sw - ev)) < 1e-7
+    # planing fraction: the time in contact over the window [t0, t1] from the reference's events (the run
+    # starts out of contact, so the contacts are [ev0, ev1], [ev2, ev3] ...); each contact edge in the window
+    # is off by at most 1e-7 s (above), so the fraction by at most edges * 1e-7 / (t1 - t0) (6e-7; 7e-10 seen)
+    on = sum(max(0.0, min(b, t1) - max(a, t0)) for a, b in zip(ev[0::2], ev[1::2]))
+    edges = np.count_nonzero((ev > t0) & (ev < t1))
+    assert edges > 40 and 0.3 < on / (t1 - t0) < 0.5                  # many contacts; a nontrivial fraction
+    assert cyc.planing_fraction == pytest.approx(on / (t1 - t0), rel=0, abs=edges * 1e-7 / (t1 - t0))
+    # peak planing force: the model's force at the recorded states of the window, exactly (the same
+    # function at the same states), and the reference trajectory's largest |force| over the window on a
+    # fine grid of each contact: the 1 ms samples miss a smooth maximum by at most (w dt)^2 / 8 relative,
+    # w = sqrt(k + om^2) = 21 rad/s in contact: 6e-5; 1e-4 (6e-8 and 3.5e-5 seen)
+    win = (r.t >= t0) & (r.t <= t1)
+    assert cyc.peak_planing_force == max(abs(m.force(x, abs(x[0]) > m.c)) for x in r.x[win])
+    peak = 0.0
+    for sol, contact in pieces:
+        lo, hi = max(sol.t[0], t0), min(sol.t[-1], t1)
+        if contact and lo < hi:
+            xs = sol.sol(np.linspace(lo, hi, 2001)).T
+            peak = max(peak, max(abs(m.force(x, True)) for x in xs))
+    assert peak > 50.0 and cyc.peak_planing_force == pytest.approx(peak, rel=1e-4)
+    return peak
+
+
 def test_limit_cycle_of_planing_model_matches_reference():
     m = Planing()
     r = simulate_closed_loop(m, [0.1, 0.0], zero_policy(1), SimulationSpec(t_end=24.0, dt=1e-3))
     found = find_limit_cycle(r, "w", planing_output="planing_force")
     cyc = found.cycle
     assert cyc is not None, found.reason
-    _, ev = planing_reference(m, 24.0, [0.1, 0.0])
+    _, ev, pieces = planing_reference(m, 24.0, [0.1, 0.0], dense=True)
     # a period spans four contact events; take the tail of the reference
     period_ref = np.mean(np.diff(ev[ev > 12.0][::4]))
     # crossings interpolated linearly on a 1 ms record through a smooth free-flight arc
     assert cyc.period == pytest.approx(period_ref, rel=1e-6)
     assert cyc.period_spread < 1e-4 and cyc.amplitude_spread < 1e-3
-    assert 0.0 < cyc.planing_fraction < 1.0 and cyc.peak_planing_force > 0.0
+    _check_planing_metrics(m, r, cyc, ev, pieces)
     assert cyc.peak_to_peak["w"] > 2 * m.c and cyc.peak_to_peak["q"] > 0.0
+
+
+def test_limit_cycle_of_a_biased_planing_model_matches_reference():
+    # a constant input pushes the orbit towards one wall: the two walls see different peak forces (the
+    # peak is that of |force|, whichever its sign) and a different contact time
+    m = Planing()
+    r = simulate_closed_loop(m, [0.1, 0.0], constant_policy([2.0]), SimulationSpec(t_end=16.0, dt=1e-3))
+    found = find_limit_cycle(r, "w", planing_output="planing_force")
+    cyc = found.cycle
+    assert cyc is not None, found.reason
+    _, ev, pieces = planing_reference(m, 16.0, [0.1, 0.0], dense=True, u=2.0)
+    peak = _check_planing_metrics(m, r, cyc, ev, pieces)
+    f = r.outputs["planing_force"][(r.t >= cyc.t_start) & (r.t <= cyc.t_end)]
+    assert f.max() < 0.9 * peak and -f.min() == pytest.approx(peak, rel=1e-4)    # asymmetric: 81 N and 100 N
 
 
 def test_no_limit_cycle_for_decaying_diverging_or_settled_runs():

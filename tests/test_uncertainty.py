@@ -63,8 +63,12 @@ def test_convenience_forms_resolve_to_scipy_families(paper):
     assert np.allclose(d["mass.mass"].ppf(u), st.lognorm(0.1, scale=v.mass.mass).ppf(u), rtol=1e-14)
     assert np.allclose(d["mass.pitch_inertia"].ppf(u), st.gamma(50.0, scale=0.01).ppf(u), rtol=1e-14)
     assert np.allclose(d["operating_point.sigma"].ppf(u), 0.017 + 0.006 * u, rtol=1e-14)
-    tr = d["cavitator.drag_coefficient"].ppf(np.linspace(1e-9, 1 - 1e-9, 101))
-    assert tr.min() >= 0.6 and tr.max() <= 1.0
+    # the truncated normal: the inverse CDF of scipy's truncnorm at the same uniforms (a normal clipped into
+    # [low, high] would also stay in range, but differs by up to 0.2 std at these uniforms): to rounding
+    cd = v.cavitator.drag_coefficient
+    tn = st.truncnorm((0.6 - cd) / (0.1 * cd), (1.0 - cd) / (0.1 * cd), loc=cd, scale=0.1 * cd)
+    ut = np.linspace(1e-9, 1 - 1e-9, 101)
+    assert np.allclose(d["cavitator.drag_coefficient"].ppf(ut), tn.ppf(ut), rtol=1e-14, atol=0)
 
 
 def test_zero_spread_is_a_constant(paper):
@@ -122,7 +126,15 @@ def test_distribution_moments(paper):
     # 4000 draws: the standard error of the mean is 0.5/sqrt(4000) = 0.008; 5 standard errors
     assert abs(m.mean() - 5.0) < 0.04 and abs(m.std() - 0.5) < 0.03
     i = vals["mass.pitch_inertia"]
-    assert i.min() >= 0.4 and i.max() <= 0.7
+    tn = st.truncnorm(-0.5, 1.0, loc=0.5, scale=0.2)
+    # the truncated normal's mean (0.541; the normal's is 0.5, a clipped normal's 0.523): 5 standard errors
+    assert abs(i.mean() - tn.mean()) < 5 * tn.std() / math.sqrt(i.size)
+    # its whole distribution: Kolmogorov-Smirnov at the 1e-3 level (fixed seed); a clipped normal has atoms
+    # of 0.31 and 0.16 at the bounds, which the same test rejects on the same draws, and no draw sits on one
+    assert st.kstest(i, tn.cdf).pvalue > 1e-3
+    clipped = st.kstest(i, lambda x: np.where(x >= 0.7, 1.0, np.where(x < 0.4, 0.0, st.norm.cdf(x, 0.5, 0.2))))
+    assert clipped.pvalue < 1e-20
+    assert not np.any((i == 0.4) | (i == 0.7))
 
 
 def test_correlated_draws(paper):

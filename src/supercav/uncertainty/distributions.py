@@ -19,6 +19,18 @@ __all__ = ["Distribution", "UncertaintySpec", "continuous_families", "family_par
 TRUNCATION_LIMIT_STD = 30.0
 
 
+def _interval_mass(frozen, low, high):
+    """``(p_low, p_high, upper)``: the probabilities that bound ``[low, high]`` of a frozen distribution.
+
+    Below the median they are the CDF at the bounds (``upper`` False); above it the survival function at
+    them (``upper`` True, ``p_low >= p_high``), whose small values keep their digits where the CDF rounds
+    to 1 (a normal's CDF is 1 in double precision from 8.3 std above its mean).  The mass is
+    ``|p_high - p_low|`` either way."""
+    if frozen.cdf(low) > 0.5:
+        return frozen.sf(low), frozen.sf(high), True
+    return frozen.cdf(low), frozen.cdf(high), False
+
+
 @functools.lru_cache(maxsize=1)
 def continuous_families() -> tuple:
     """Names of the continuous distribution families of :mod:`scipy.stats`."""
@@ -90,8 +102,8 @@ class Distribution:
         if not np.isfinite(frozen.mean()) and not np.isfinite(frozen.median()):
             raise ValueError(f"{where}: the parameters {dict(self.params)} are outside the domain of {self.family}")
         with np.errstate(all="ignore"):
-            lo, hi = frozen.cdf(self.low), frozen.cdf(self.high)
-        if not (hi - lo > 0):
+            lo, hi, _ = _interval_mass(frozen, self.low, self.high)
+        if not (abs(hi - lo) > 0):
             raise ValueError(f"{where}: [low, high] = [{self.low!r}, {self.high!r}] holds no probability of the "
                              f"{self.family} distribution {dict(self.params)}")
         if self.family == "norm" and (self.low > -math.inf or self.high < math.inf):
@@ -124,7 +136,12 @@ class Distribution:
             m, s = dict(self.params)["loc"], dict(self.params)["scale"]
             if self.low == -math.inf and self.high == math.inf:
                 return ndtri(u) * s + m
-            pl, ph = ndtr((self.low - m) / s), ndtr((self.high - m) / s)
+            zl, zh = (self.low - m) / s, (self.high - m) / s
+            if zl > 0.0:  # the upper tail: through the survival function, ndtr(zl) would round to 1
+                sl, sh = ndtr(-zl), ndtr(-zh)
+                # sh + (sl - sh) (1 - u): 1 - u is exact for u >= 1/2, so the top uniforms keep their digits
+                return np.clip(-ndtri(sh + (sl - sh) * (1.0 - u)) * s + m, self.low, self.high)
+            pl, ph = ndtr(zl), ndtr(zh)
             return np.clip(ndtri(pl + (ph - pl) * u) * s + m, self.low, self.high)
         if self.low == -math.inf and self.high == math.inf:  # closed forms of scipy's own ppf (no overhead)
             prm = dict(self.params)
@@ -135,7 +152,9 @@ class Distribution:
         f = self.frozen
         if self.low == -math.inf and self.high == math.inf:
             return f.ppf(u)
-        pl, ph = f.cdf(self.low), f.cdf(self.high)
+        pl, ph, upper = _interval_mass(f, self.low, self.high)
+        if upper:  # pl, ph are survival probabilities: the inverse survival function keeps the tail's digits
+            return np.clip(f.isf(ph + (pl - ph) * (1.0 - u)), self.low, self.high)  # as for the normal
         return np.clip(f.ppf(pl + (ph - pl) * u), self.low, self.high)  # clip: rounding only
 
     def quantile(self, q: float) -> float:
