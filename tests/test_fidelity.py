@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from supercav.hydro.cavity import BenchmarkCavity, cavity_length, cavity_radius, vapour_cavitation_number
+from supercav.hydro.cavity import (BenchmarkCavity, cavity_length, cavity_radius, vapour_cavitation_number,
+                                   vapour_cavity_depth)
 from supercav.io.cli import main
 from supercav.io.plotting import _body_outline
 from supercav.jobs.runcheck import deflection_bound_reason
@@ -36,6 +37,32 @@ def test_cavitation_numbers_say_which_cavity():
     assert 0.02 > vapour_cavitation_number(124.0)  # the paper's: a vapour cavity at some depth
     depth = (0.02 - vapour_cavitation_number(124.0)) * 0.5 * 124.0**2 / 9.81
     assert vapour_cavitation_number(124.0, depth=depth) == pytest.approx(0.02, rel=1e-12)
+    # the inverse, by hand: (0.02 x 1000 x 124^2 / 2 - 101325 + 2339) / (1000 x 9.81) = 5.5835 m
+    assert vapour_cavity_depth(0.02, 124.0) == pytest.approx((153760.0 - 101325.0 + 2339.0) / 9810.0, rel=1e-12)
+    assert vapour_cavity_depth(0.02, 124.0) == pytest.approx(depth, rel=1e-12)
+    # deeper the vapour cavity's own sigma is higher: sigma = 0.02 needs gas fed in (a cavity's pressure is at
+    # least p_v, so its sigma at most the vapour one); shallower it is lower and 0.02 is out of reach
+    assert vapour_cavitation_number(124.0, depth=depth + 1.0) > 0.02 > vapour_cavitation_number(124.0, depth=depth - 1.0)
+    assert vapour_cavity_depth(0.03, 75.0) < 0  # ventilated at every depth
+
+
+def test_the_reproduce_report_states_the_cavity_the_right_way_round():
+    from supercav.io.report_identify import surface_laws_markdown, surface_laws_results
+    from supercav.vehicle import OperatingPoint, Water
+
+    class _Laws:  # the entries the cavity line does not read
+        disk_A = disk_B = disk_A_zero = [[0.0]]
+        disk_eigenvalues = paper_eigenvalues = [0j]
+        disk_trim_deg = fin_coefficient = fin_drag_N = thrust_N = fin_drag_share = 0.0
+
+    op, water = OperatingPoint(speed=124.0, sigma=0.02), Water()
+    r = surface_laws_results(_Laws, op, water)
+    assert r["vapour_cavity_depth_m"] == pytest.approx(5.5835, abs=5e-5) and not r["ventilated"]  # by hand, above
+    line = [x for x in surface_laws_markdown(_Laws, op, water) if "**Cavity.**" in x][0]
+    assert "at a depth of 5.58 m only" in line and "deeper the cavity must be ventilated" in line
+    assert "shallower no cavity has this sigma" in line
+    r = surface_laws_results(_Laws, OperatingPoint(speed=75.0, sigma=0.03), water)
+    assert r["ventilated"] and r["vapour_cavity_depth_m"] is None  # no depth, not a made-up 0 m
 
 
 def test_cavity_radius_jumps_to_zero_at_closure():

@@ -21,7 +21,7 @@ import numpy as np
 from supercav._validate import positive
 
 __all__ = ["CavityModel", "BenchmarkCavity", "cavity_radius", "cavity_max_radius", "cavity_length",
-           "vapour_cavitation_number"]
+           "vapour_cavitation_number", "vapour_cavity_depth"]
 
 #: Standard atmosphere at sea level [Pa], for :func:`vapour_cavitation_number`.
 P_ATM = 101325.0
@@ -55,6 +55,26 @@ def vapour_cavitation_number(speed, density=1000.0, gravity=9.81, depth=0.0, amb
     0.0352
     """
     return (ambient_pressure + density * gravity * depth - vapour_pressure) / (0.5 * density * speed**2)
+
+
+def vapour_cavity_depth(sigma, speed, density=1000.0, gravity=9.81, ambient_pressure=P_ATM,
+                        vapour_pressure=P_VAPOUR_20C):
+    """The depth [m] at which a vapour cavity has the cavitation number ``sigma``: the inverse of
+    :func:`vapour_cavitation_number`, ``h = (sigma rho V^2 / 2 - p_atm + p_v) / (rho g)``.
+
+    The vapour cavitation number grows with depth, and a cavity's pressure is at least the vapour
+    pressure, so its ``sigma`` is at most the vapour one: ``sigma`` is a vapour cavity's at ``h`` only;
+    deeper it needs a ventilated cavity (gas fed in); shallower no cavity reaches it.  A negative ``h``
+    (``sigma`` below the vapour cavitation number at the surface) means a ventilated cavity at every depth.
+
+    Parameters are those of :func:`vapour_cavitation_number`.
+
+    Examples
+    --------
+    >>> round(vapour_cavity_depth(0.02, 124.0), 2)   # the paper's point, fresh water at 20 deg C
+    5.58
+    """
+    return (sigma * 0.5 * density * speed**2 - ambient_pressure + vapour_pressure) / (density * gravity)
 
 
 @dataclass(frozen=True)

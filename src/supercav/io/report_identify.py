@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from supercav.hydro.cavity import vapour_cavitation_number
+from supercav.hydro.cavity import P_VAPOUR_20C, vapour_cavitation_number, vapour_cavity_depth
 from supercav.jobs.identify import POINT_DESCRIPTIONS
 from supercav.jobs.printed import ENTRY_NAMES
 from supercav.vehicle import DK_DENSITY_RATIO, MassProperties
@@ -204,20 +204,15 @@ def consistency_markdown(ident) -> list:
 
 def surface_laws_results(laws, op, water) -> dict:
     """The ``surface_laws`` block of results.json."""
-    sv = vapour_cavitation_number(op.speed, water.density)
+    sv = vapour_cavitation_number(op.speed, water.density, water.gravity)
+    depth = vapour_cavity_depth(op.sigma, op.speed, water.density, water.gravity)
     return {"disk_cavitator": {"A": laws.disk_A, "B": laws.disk_B, "eigenvalues": laws.disk_eigenvalues,
                                "A_zero": laws.disk_A_zero, "trim_deg": laws.disk_trim_deg},
             "paper_reading_eigenvalues": laws.paper_eigenvalues, "fin_coefficient": laws.fin_coefficient,
             "fin_drag_N": laws.fin_drag_N, "thrust_N": laws.thrust_N, "fin_drag_share": laws.fin_drag_share,
             "vapour_sigma_at_surface": sv, "ventilated": bool(op.sigma < sv),
-            "vapour_cavity_depth_m": _vapour_depth(op, water)}
-
-
-def _vapour_depth(op, water) -> float:
-    """Depth [m] below which a vapour cavity has the operating sigma (0 when it has it at the surface)."""
-    q = 0.5 * water.density * op.speed**2
-    return max(0.0, (op.sigma * q - vapour_cavitation_number(op.speed, water.density) * q) / (water.density
-                                                                                            * water.gravity))
+            # the one depth where sigma is a vapour cavity's (deeper: ventilated; shallower: out of reach)
+            "vapour_cavity_depth_m": depth if depth >= 0.0 else None}
 
 
 def surface_laws_markdown(laws, op, water) -> list:
@@ -239,8 +234,10 @@ def surface_laws_markdown(laws, op, water) -> list:
          f"{100 * laws.fin_drag_share:.0f} % of the trim thrust {laws.thrust_N:.4g} N.",
          f"- **Cavity.** sigma = {op.sigma:g} at {op.speed:g} m/s is "
          + (f"below (p_atm - p_v)/(rho u0^2/2) = {r['vapour_sigma_at_surface']:.4f} even at the surface: a "
-            "ventilated cavity (gas fed into it); the model takes its pressure as given."
+            "ventilated cavity (gas fed into it) at every depth; the model takes its pressure as given."
             if r["ventilated"] else
-            f"that of a vapour cavity at a depth of {r['vapour_cavity_depth_m']:.3g} m (at the surface a vapour "
-            f"cavity has sigma = {r['vapour_sigma_at_surface']:.4f}); shallower, the cavity is ventilated."), ""]
+            f"that of a vapour cavity at a depth of {r['vapour_cavity_depth_m']:.3g} m only (water at 20 deg C, "
+            f"p_v = {P_VAPOUR_20C:g} Pa, rho = {water.density:g} kg/m^3; at the surface a vapour cavity has "
+            f"sigma = {r['vapour_sigma_at_surface']:.4f}): the vapour cavitation number grows with depth, so "
+            "deeper the cavity must be ventilated (gas fed in) and shallower no cavity has this sigma."), ""]
     return L
