@@ -28,6 +28,9 @@ import pytest
 from supercav.io.cli import main
 from supercav.montecarlo import chunks as chunk_files
 
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
+
 #: the per-sample table the run writes: Parquet with pyarrow (the tables extra), CSV without
 TABLE = "samples.parquet" if importlib.util.find_spec("pyarrow") else "samples.csv"
 

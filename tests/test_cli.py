@@ -1,13 +1,20 @@
 """Command line: reproduce, analyze, identify; exit code 2 on bad input."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from supercav.io.cli import main
+from supercav.io.config import load_config
+from reference import cao2011
+
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper.toml"
@@ -47,15 +54,27 @@ def test_results_json_keys(reproduced):
     assert all({"digits", "printed_digits", "half_units", "fitted"} <= set(e) for e in ag["entries"])
     assert ag["full_digits"] == sum(e["digits"] == e["printed_digits"] for e in ag["entries"])
     assert ag["outlier"]["entry"] == "A22" and ag["linearization_point"] == "zero"
-    assert len(d["design"]["poles"][0]) == 2  # complex as [re, im]
-    assert len(d["step"]["dc_gain"]) == 2 and len(d["step"]["dc_gain"][0]) == 2
+    # the written numbers recomputed from the written matrices: poles eig(A - B K) and DC gain -(A - B K)^-1 B
+    # on the printed (33)-(34) the design is made on, open-loop eigenvalues eig(A)
+    A, B, K = (np.array(m, dtype=float) for m in (d["paper"]["A"], d["paper"]["B"], d["design"]["K"]))
+    poles = np.sort_complex(np.array([complex(re, im) for re, im in d["design"]["poles"]]))
+    # |poles| ~ 9e3 rad/s, ||B K|| ~ 2e5: eig to ~1e-12 relative; 1e-9 is rounding with room
+    assert np.allclose(poles, np.sort_complex(np.linalg.eigvals(A - B @ K)), rtol=1e-9, atol=0)
+    assert np.allclose(d["step"]["dc_gain"], -np.linalg.solve(A - B @ K, B), rtol=1e-9, atol=0)  # same
+    assert np.allclose(np.sort(d["open_loop"]["eigenvalues"]), np.sort(np.linalg.eigvals(A).real),
+                       rtol=1e-12, atol=0)  # real pair of a 2x2: rounding
     assert d["identified"]["x_cavitator_m"] > 0 > d["identified"]["x_fin_m"]  # from the CG, positive forward
     # (37) reproduced to its printed 4 decimals
     K = d["design"]["K"]
     assert [[round(v, 4) for v in row] for row in K] == d["paper"]["K"]
     assert "NaN" not in (reproduced / "results.json").read_text()
     hw = d["hardware"]
-    assert hw["required_control_rate_hz"] > hw["settings"]["control_rate_hz"]  # the finding of section 8
+    assert hw["zoh_control_rate_hz"] > hw["settings"]["control_rate_hz"]  # the finding of section 8
+    # the printed plant's limits are close to the identified plant's (B11 of the other sign): 6.89 and 19.0 kHz
+    pp = hw["printed_plant_control_rate_hz"]
+    assert pp["zoh"] == pytest.approx(hw["zoh_control_rate_hz"], rel=0.05)
+    assert pp["zoh_one_sample_delay"] == pytest.approx(hw["zoh_one_sample_delay_control_rate_hz"], rel=0.05)
+    assert hw["zoh_one_sample_delay_control_rate_hz"] > hw["delay_margin_rate_hz"] > hw["zoh_control_rate_hz"]
     assert hw["cases"]["ideal, continuous"]["verdict"] == "settled"
 
 
@@ -77,7 +96,16 @@ def test_identify_command(tmp_path, capsys):
     assert main(["identify", "--json", str(tmp_path / "id.json")]) == 0
     out = capsys.readouterr().out
     assert "B11" in out and "OPPOSITE" in out
-    assert json.loads((tmp_path / "id.json").read_text())["params"]["mass_kg"] > 0
+    d = json.loads((tmp_path / "id.json").read_text())
+    # by hand: at zero incidence B11 = -q S_c C_x0 (1 + sigma) / m (eq. 1, cos e sin e -> e), q = rho u0^2 / 2;
+    # m from the printed |B11| [Cao2011, eq. 34], with the preset's u0, sigma, r_n, C_x0 (examples/paper.toml)
+    cfg = load_config(EXAMPLE)
+    q = 0.5 * cfg.vehicle.water.density * cfg.op.speed**2
+    area = math.pi * cfg.vehicle.cavitator.radius**2
+    b11 = abs(cao2011.values(cao2011.B34)[0][0])
+    m_hand = q * area * cfg.vehicle.cavitator.drag_coefficient * (1 + cfg.op.sigma) / b11
+    # B11 printed to 6 digits and fitted to 1.5e-6 relative (entries[B11].relative_error)
+    assert d["params"]["mass_kg"] == pytest.approx(m_hand, rel=5e-6)
 
 
 def _write(tmp_path, text):

@@ -1,5 +1,7 @@
 """Controllability and robust pole placement; the paper's gain (37)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -103,3 +105,41 @@ def test_placement_keeps_the_state_and_input_names():
     assert place([[0, 1], [0, 0]], [[0], [1]], [-1, -2]).state_names == ()
     with pytest.raises(ValueError, match="state_names must name the 2 states"):
         place([[0, 1], [0, 0]], [[0], [1]], [-1, -2], state_names=("z",))
+
+
+def test_sampled_period_limit_of_textbook_loops():
+    from supercav.control.analysis import sampled_period_limit
+
+    # x' = b u, u = -k x through a zero-order hold: x[k+1] = (1 - k b T) x[k], stable for T < 2 / (k b); with
+    # one sample of computation delay z^2 - z + k b T = 0, stable (Jury) for T < 1 / (k b)
+    kb = 6.0
+    assert sampled_period_limit([[0.0]], [[2.0]], [[3.0]]) == pytest.approx(2 / kb, rel=1e-8)  # bisection: 1e-9
+    assert sampled_period_limit([[0.0]], [[2.0]], [[3.0]], 1) == pytest.approx(1 / kb, rel=1e-8)
+    # x' = a x + b u (a > 0, unstable), u = -k x: phi(T) = e^{aT} (1 - r) + r with r = k b / a = 2.5 falls from
+    # 1 and leaves the unit circle at phi = -1, e^{aT} = (r + 1) / (r - 1)
+    a, b, k = 2.0, 1.0, 5.0
+    T = math.log((k * b / a + 1) / (k * b / a - 1)) / a
+    assert sampled_period_limit([[a]], [[b]], [[k]]) == pytest.approx(T, rel=1e-8)
+
+
+def test_sampled_loop_against_scipy_cont2discrete():
+    from scipy.signal import cont2discrete
+
+    from supercav.control.analysis import sampled_closed_loop, sampled_period_limit
+    from supercav.jobs.printed import PAPER_A, PAPER_B, PAPER_K
+
+    A, B = PAPER_A.values, PAPER_B.values
+    T = 1e-4
+    Phi, Gam, *_ = cont2discrete((A, B, np.eye(2), np.zeros((2, 2))), T, method="zoh")
+    assert sampled_closed_loop(A, B, PAPER_K, T) == pytest.approx(Phi - Gam @ PAPER_K, rel=1e-10, abs=1e-12)
+    # at the limit an eigenvalue is on the unit circle: just inside below it, outside above (scipy's matrices)
+    for delay in (0, 1):
+        T = sampled_period_limit(A, B, PAPER_K, delay)
+        for f, inside in ((1 - 1e-6, True), (1 + 1e-6, False)):
+            Phi, Gam, *_ = cont2discrete((A, B, np.eye(2), np.zeros((2, 2))), f * T, method="zoh")
+            M = Phi - Gam @ PAPER_K if delay == 0 else np.block([[Phi, Gam], [-PAPER_K, np.zeros((2, 2))]])
+            assert (np.max(np.abs(np.linalg.eigvals(M))) < 1) == inside, (delay, f)
+    # the printed plant: about 6.9 kHz through a hold, 19 kHz with one sample of computation delay (pinned: this
+    # package's values, which the scipy bracket above checks)
+    assert 1 / sampled_period_limit(A, B, PAPER_K) == pytest.approx(6889.07, rel=1e-5)
+    assert 1 / sampled_period_limit(A, B, PAPER_K, 1) == pytest.approx(19014.8, rel=1e-5)

@@ -17,6 +17,9 @@ import pytest
 
 from test_fuzz import check_outputs, run
 
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
 #: A speed x sigma grid around each example's operating point, and a short ramp inside it.

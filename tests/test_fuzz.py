@@ -31,12 +31,15 @@ import pytest
 from supercav.io.cli import main
 from supercav.io.tables import read_table
 
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = {p.stem: p.read_text(encoding="utf-8") for p in sorted((ROOT / "examples").glob("*.toml"))}
 #: Mutants run by CI (each a few milliseconds when refused, about a second when it runs).
 CI_MUTANTS = 40
 N_MUTANTS = int(os.environ.get("SUPERCAV_FUZZ", CI_MUTANTS))
-#: Longest run of one mutant [s] before it counts as a hang (a run "without end").
+#: Longest run of one command [s of CPU time] before it counts as a hang (a run "without end").
 HANG_S = 120
 
 HOSTILE = [0, 0.0, -1, -1.0, math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, 10**30, 2**63, -(2**63),
@@ -187,23 +190,29 @@ def _commands(stem: str, original: str, cfg: str, out: str, rng) -> list:
 
 
 class Hang(BaseException):
-    """A run past :data:`HANG_S` (a BaseException: the command line does not catch it)."""
+    """A run past :data:`HANG_S` of CPU time (a BaseException: the command line does not catch it)."""
 
 
 def run(argv, seconds: int = HANG_S) -> tuple[int, str, str]:
-    """The command line in process: (exit code, stdout, stderr); a run past ``seconds`` raises :class:`Hang`."""
+    """The command line in process: (exit code, stdout, stderr); a run past ``seconds`` of this process's CPU
+    time raises :class:`Hang`.
+
+    A hang guard, not a timing test: CPU time (``ITIMER_PROF``) does not grow when a busy machine shares its
+    cores, so a correct run is never stopped for waiting.  The most expensive command the tests run this way
+    (``reproduce``, the nonlinear paper Monte Carlo) costs under 10 s of CPU: 120 s is more than ten times that.
+    """
     def alarm(signum, frame):
-        raise Hang(f"a run took more than {seconds} s: {argv}")
+        raise Hang(f"a run took more than {seconds} s of CPU: {argv}")
 
     out, err = io.StringIO(), io.StringIO()
-    old = signal.signal(signal.SIGALRM, alarm)
-    signal.alarm(seconds)
+    old = signal.signal(signal.SIGPROF, alarm)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             rc = main(argv)
     finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
     return rc, out.getvalue(), err.getvalue()
 
 

@@ -8,6 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+#: Checks of the source text (sizes, imports): meaningless on mutated source, so not in the mutation run.
+pytestmark = pytest.mark.source
+
 SRC = Path(__file__).resolve().parents[1] / "src"
 PKG = SRC / "supercav"
 

@@ -85,8 +85,12 @@ def test_one_sample_is_the_batch_row(which, paper_problem, dk_problem):
 
 
 def _oracle(prob, values):
-    """An independent route: central-difference linearization, the matrix exponential sampled densely and the
-    sampled step metrics (no eigen-decomposition, no refinement)."""
+    """An independent route: central-difference linearization, the exact sampled step response by the matrix
+    exponential and the sampled step metrics (no eigen-decomposition, no refinement).
+
+    The step response on the grid ``t_k = k h`` is ``y_k = s_k[o]`` with ``s_{k+1} = Phi s_k``, ``s_0 = (0, 1)``
+    and ``Phi = expm([[A_cl, b], [0, 0]] h)``: one exponential and 20,000 products of a small matrix (exact to
+    rounding, about 20,000 eps relative, where 20,001 exponentials cost 8 s a sample)."""
     v, op = apply_values(prob.vehicle, prob.op, values)
     try:
         tp = trim(PitchModel(v, op))
@@ -106,7 +110,13 @@ def _oracle(prob, values):
     import scipy.linalg as sla
 
     b = lm.B[ia][:, j]
-    y = np.array([(sla.expm(np.block([[Acl, b[:, None]], [np.zeros((1, len(ia) + 1))]]) * ti)[o, -1]) for ti in t])
+    Phi = sla.expm(np.block([[Acl, b[:, None]], [np.zeros((1, len(ia) + 1))]]) * (t[1] - t[0]))
+    s = np.zeros(len(ia) + 1)
+    s[-1] = 1.0
+    y = np.empty(len(t))
+    for k in range(len(t)):
+        y[k] = s[o]
+        s = Phi @ s
     dc = -np.linalg.solve(Acl, b)[o]
     m = step_info(t, y, dc)
     out.update(dc_gain=dc, rise_time_s=m.rise_time, settling_time_s=m.settling_time, overshoot_pct=m.overshoot)
@@ -256,7 +266,15 @@ def test_summary_counts_invalid(paper_problem):
     assert s["valid"] + bad == 120
     st = s["stability"]
     assert st["ci95_given_valid"][0] <= st["probability_given_valid"] <= st["ci95_given_valid"][1]
-    assert len(s["worst"]) == 5 and set(s["worst"][0]["parameters"]) == set(paper_problem.uncertainty.paths)
+    # the worst: the 5 valid samples of largest abscissa, each value from its own row (the invalid ones, NaN
+    # abscissa, left out); recomputed by np.lexsort over the valid rows (every field: test_montecarlo_summary)
+    c = res.columns
+    ok = np.flatnonzero(c["valid"])
+    rows = ok[np.lexsort((ok, -np.asarray(c["abscissa"], dtype=float)[ok]))][:5]
+    assert [w["index"] for w in s["worst"]] == np.asarray(c["index"])[rows].tolist()
+    for w, i in zip(s["worst"], rows):  # the same float64 copied out: exact
+        assert (w["abscissa_rad_s"], w["damping"], w["stable"]) == (c["abscissa"][i], c["damping"][i], c["stable"][i])
+        assert w["parameters"] == {p: c[p][i] for p in paper_problem.uncertainty.paths}
     json.dumps(s, allow_nan=False)  # summary.json must be strict JSON (NaN replaced on writing)
 
 

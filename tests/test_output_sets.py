@@ -15,6 +15,9 @@ from supercav.io.config import dumps_config, load_config, loads_config
 from supercav.jobs.analyze import analyze
 from supercav.simulate.linear import first_crossing
 
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 A_PAPER = np.array(cao2011.values(cao2011.A33))  # [Cao2011, eq. 33], as printed
 B_PAPER = np.array(cao2011.values(cao2011.B34))  # [Cao2011, eq. 34]

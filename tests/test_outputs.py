@@ -22,6 +22,9 @@ from supercav.io.outputs import MARKER, OutputFolder, default_out
 from supercav.montecarlo.chunks import ChunkRecomputed
 from supercav.montecarlo.runner import run_montecarlo
 
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 MC = str(EXAMPLES / "dk2003_montecarlo.toml")

@@ -461,7 +461,8 @@ def test_complex_pairs_with_a_real_vector_in_the_subspaces(method):
     P = [-2 + 1j, -2 - 1j, -2 + 3j, -2 - 3j]
     pl = place(CAR_A, CAR_B, P, method=method)
     assert _matched_error(CAR_A, CAR_B, pl.K, P) <= 1e-13      # kappa_2 ~ 9: rounding only
-    assert np.isfinite(pl.cond_X)
+    # kappa_2 of the unit eigenvectors numpy finds for A - B K (distinct poles: unique up to phase)
+    assert pl.cond_X == pytest.approx(_kappa(np.linalg.eig(CAR_A - CAR_B @ pl.K)[1]), rel=1e-12)  # kappa ~ 9
 
 
 def _zero_column_system(seed, n, m, zeros):
@@ -495,21 +496,24 @@ def test_property_zero_column_all_complex(seed, n, m, data):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)   # accuracy is asserted below instead
             pl = place(A, B, P)
-        assert np.isfinite(pl.cond_X)
         # accuracy ~ eps kappa_2 (||A|| + ||B|| ||K||) / |p|, with 1e3 of slack (as in the property above)
         scale = (np.linalg.norm(A, 2) + np.linalg.norm(pl.K, 2)) / np.min(np.abs(P))
-        assert _matched_error(A, B, pl.K, P) <= max(1e-12, 1e3 * np.finfo(float).eps * pl.cond_X * scale)
+        tol = max(1e-12, 1e3 * np.finfo(float).eps * pl.cond_X * scale)
+        assert _matched_error(A, B, pl.K, P) <= tol
+        # kappa_2(X) is that of the eigenvectors of A - B K (numpy's, unit columns); they move by the same
+        # eps kappa_2 scale (at most 5x it over 3000 such systems): the same tol
+        assert pl.cond_X == pytest.approx(_kappa(np.linalg.eig(A - B @ pl.K)[1]), rel=tol)
     A = np.array([s[0] for s in systems])
     B = np.array([s[1] for s in systems])
     P = np.array([s[2] for s in systems])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         res = place_batch(A, B, P)
-    assert np.all(np.isfinite(res.cond_X))
     for k in range(len(systems)):
         scale = (np.linalg.norm(A[k], 2) + np.linalg.norm(res.K[k], 2)) / np.min(np.abs(P[k]))
-        assert _matched_error(A[k], B[k], res.K[k], P[k]) <= max(1e-12, 1e3 * np.finfo(float).eps
-                                                                  * res.cond_X[k] * scale)
+        tol = max(1e-12, 1e3 * np.finfo(float).eps * res.cond_X[k] * scale)
+        assert _matched_error(A[k], B[k], res.K[k], P[k]) <= tol
+        assert res.cond_X[k] == pytest.approx(_kappa(np.linalg.eig(A[k] - B[k] @ res.K[k])[1]), rel=tol)  # as above
 
 
 # scipy's test_tricky_B: the KNV example with a full-rank 4 x 4 B

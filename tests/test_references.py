@@ -3,6 +3,11 @@
 import re
 from pathlib import Path
 
+import pytest
+
+#: Checks of the source text (citations in src/ and docs/): meaningless on mutated source, not in the mutation run.
+pytestmark = pytest.mark.source
+
 ROOT = Path(__file__).resolve().parents[1]
 #: A citation: ``[Key]``, ``[Key, eq. 3]``, ``[Key1; Key2]`` (a key is capitalised letters then a year).
 CITATION = re.compile(r"\[([A-Z][A-Za-z]*[0-9]{4}[a-z]?(?:[,;\s][^\]\[]*)?)\]")

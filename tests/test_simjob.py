@@ -98,7 +98,14 @@ def test_diverging_run_stops_with_a_message_and_no_nan(dk):
     with pytest.warns(SimulationWarning, match="planing force leaves the range of its formula"):
         job = _run(dk, DesignSpec(controller="none"), t_end=3.0, dt=1e-3, initial={"w": 0.5})
     assert job.result.stopped and "exceeded" in job.result.message
-    assert np.all(np.isfinite(job.result.x))
+    r = job.result
+    assert np.all(np.isfinite(r.x))
+    # stopped at the first record beyond the model's divergence bounds (|w| <= 0.2 V ...), and it says which
+    over = np.flatnonzero(np.any(np.abs(r.x) > dk.bounds(), axis=1))
+    assert over.tolist() == [len(r.t) - 1] and r.t[-1] == r.t_stop
+    k = int(np.flatnonzero(np.abs(r.x[-1]) > dk.bounds())[0])
+    assert f"state {r.state_names[k]!r} = {r.x[-1, k]:.6g} exceeded the divergence limit {dk.bounds()[k]:g}" \
+        in r.message
     assert job.limit_cycle.cycle is None and "stopped" in job.limit_cycle.reason
 
 
@@ -109,8 +116,24 @@ def test_cavity_memory_delay_model_runs(dk):
     assert mem.delay == pytest.approx(1.8 / 75.0, rel=1e-12)  # L_t / V
     job = _run(mem, DesignSpec(controller="lqr"), t_end=1.0, dt=1e-3, initial={"w": 0.5})
     assert not job.result.stopped
-    # memory changes the planing geometry: the transom offset now lags the cavitator's path
-    assert np.all(np.isfinite(job.result.outputs["transom_offset_m"]))
+    # memory changes the planing geometry: the transom offset now lags the cavitator's path.  Recomputed from
+    # the recorded states: d(t) = depth of the transom at t - depth of the cavitator at t - L_t/V, depth(x_p) =
+    # z - (x_p - x_ref) theta (small angle), the trim state before t = 0; stations from the geometry
+    r, geo = job.result, mem.vehicle
+    x_c, x_t = geo.mass.cg_station - geo.cavitator.station, geo.mass.cg_station - geo.body.length
+    x_ref = x_c if geo.components.reference == "cavitator" else 0.0
+    assert mem.small_angle  # the depth below uses theta, not sin(theta)
+    lag = int(round(mem.delay / 1e-3))  # 24 records: the delay falls on the record grid
+    assert np.allclose(r.t[lag:] - r.t[:-lag], mem.delay, rtol=0, atol=1e-12)  # rounding of the times only
+    iz, ith = r.state_names.index("z"), r.state_names.index("theta")
+    z_d, th_d = (np.concatenate([np.full(lag, job.trim.x[k]), r.x[:-lag, k]]) for k in (iz, ith))
+    d_ref = (r.x[:, iz] - (x_t - x_ref) * r.x[:, ith]) - (z_d - (x_c - x_ref) * th_d)
+    d = r.outputs["transom_offset_m"]
+    # the history is the recorded nodes themselves at t - L_t/V (Hermite at a node): rounding only, offsets ~1e-2 m
+    assert np.allclose(d, d_ref, rtol=0, atol=1e-12)
+    # and it is not the instantaneous offset L_t w_c / V (w_c = w here): the two differ by ~1e-2 m
+    inst = geo.transom_distance * r.x[:, r.state_names.index("w")] / mem.op.speed
+    assert np.max(np.abs(d - inst)) > 1e-3
 
 
 def test_paper_design_on_real_hardware():
@@ -119,10 +142,20 @@ def test_paper_design_on_real_hardware():
     assert out["ideal, continuous"]["verdict"] == "settled"
     assert out["actuators, sampled at 1000 Hz"]["verdict"] in ("diverged", "departing")
     assert out["actuators, sampled at 1000 Hz"]["saturated"]
-    # delay margin -> required rate: a hold delay T/2 must stay below the smallest delay margin
+    # the least control rates: the loop on (w, q) discretised for a zero-order hold (scipy's cont2discrete, an
+    # independent discretisation) is stable just above the rate and unstable just below it
+    from scipy.signal import cont2discrete
+
+    sub = linearize(trim(PitchModel(*preset("paper")))).reduced(("w", "q"))
+    for rate, delay in ((h.zoh_rate_hz, 0), (h.zoh_delay_rate_hz, 1)):
+        for f, stable in ((1 + 1e-6, True), (1 - 1e-6, False)):
+            Phi, Gam, *_ = cont2discrete((sub.A, sub.B, np.eye(2), np.zeros((2, 2))), 1 / (f * rate), method="zoh")
+            M = Phi - Gam @ PAPER_K if delay == 0 else np.block([[Phi, Gam], [-PAPER_K, np.zeros((2, 2))]])
+            assert (np.max(np.abs(np.linalg.eigvals(M))) < 1) == stable, (rate, delay, f)
+    assert 6e3 < h.zoh_rate_hz < 8e3 and 17e3 < h.zoh_delay_rate_hz < 21e3  # issue 17: ~7 kHz and ~19 kHz
     dmin = min(m.delay_margin_s for m in h.margins)
-    assert h.required_rate_hz == pytest.approx(1 / dmin, rel=1e-12)
-    assert h.required_rate_hz > 10e3
+    assert h.delay_margin_rate_hz == pytest.approx(1 / dmin, rel=1e-12)  # reported as a scale, not a requirement
+    assert h.printed_plant_rates_hz is None  # only reproduce passes the printed plant
     # saturation threshold by hand: |K_w| w = delta_max
     assert h.saturation_disturbance_w == pytest.approx(np.radians(20) / 11.5640, rel=1e-12)
 

@@ -72,9 +72,27 @@ def test_closed_loop_steps_of_fig2():
     cl = closed_loop_steps(A, B, PAPER_K, ("w", "q"), ("delta_c", "delta_f"))
     assert np.all(cl.poles.real < 0)
     assert np.allclose(cl.dc_gain, -np.linalg.solve(A - B @ PAPER_K, B), rtol=1e-12)
+    # dense closed form of each step: y(t) = [V diag((e^{lt} - 1)/l) V^-1 b_i]_s on 400001 points of [0, t_end]
+    Acl = A - B @ PAPER_K
+    lam, V = np.linalg.eig(Acl)
+    t = np.linspace(0.0, cl.t_end, 400001)
+    grow = (np.exp(np.outer(t, lam)) - 1) / lam
     for (s, i), m in cl.metrics.items():
+        si, ii = ("w", "q").index(s), ("delta_c", "delta_f").index(i)
+        y = (grow * (V[si] * np.linalg.solve(V, B[:, ii]))).sum(axis=1).real
+        yf = -np.linalg.solve(Acl, B)[si, ii]
+        assert m.steady_state == pytest.approx(yf, rel=1e-12), (s, i)  # -c A^-1 b both ways: rounding
+        yn = y / yf
         if abs(m.steady_state) >= MEANINGFUL_FINAL_FRACTION * m.peak:
-            assert 0 < m.rise_time_s < m.settling_time_s < cl.t_end
+            def cross(k, level):  # linear between the samples k-1, k around the crossing
+                return t[k - 1] + (level - yn[k - 1]) * (t[k] - t[k - 1]) / (yn[k] - yn[k - 1])
+            rise = cross(int(np.argmax(yn >= 0.9)), 0.9) - cross(int(np.argmax(yn >= 0.1)), 0.1)
+            last = len(t) - 1 - int(np.argmax((np.abs(yn - 1) > 0.02)[::-1]))  # last sample outside +-2 %
+            settle = cross(last + 1, 1.02 if yn[last] > 1 else 0.98)
+            # samples 4e-9 s apart, linear interpolation: error ~ dt^2 |y''/y'| ~ 1e-13 s on times ~1e-4 s
+            assert m.rise_time_s == pytest.approx(rise, rel=1e-7), (s, i)
+            assert m.settling_time_s == pytest.approx(settle, rel=1e-7), (s, i)
+            assert m.overshoot == pytest.approx(100 * (yn.max() - 1), rel=1e-7), (s, i)  # sampled max: ~1e-10
         else:  # a steady state small beside the transient: percentages of it are undefined, and said so
             assert m.overshoot is None and "steady state below" in m.note
     # Cao2011 sec. 4: w, q more sensitive to delta_c than to delta_f
@@ -84,8 +102,16 @@ def test_closed_loop_steps_of_fig2():
 
 def test_open_loop_summary():
     ol = open_loop(A, B, ("w", "q"), ("delta_c", "delta_f"), step=U)
-    assert np.max(ol.eigenvalues.real) > 0 and ol.controllability.controllable
+    assert ol.controllability.controllable
+    # eigenvalues of the 2x2 by hand: tr/2 +- sqrt((tr/2)^2 - det), one of them unstable (+82.4 rad/s)
+    tr, det = np.trace(A), np.linalg.det(A)
+    by_hand = tr / 2 + np.array([-1.0, 1.0]) * math.sqrt((tr / 2) ** 2 - det)
+    assert np.allclose(np.sort(ol.eigenvalues.real), by_hand, rtol=1e-12, atol=0) and by_hand[1] > 0  # rounding
+    assert np.all(ol.eigenvalues.imag == 0)
+    # the 1e30 crossing times on the modal closed form, as test_first_crossing_times_of_fig1
     assert set(ol.t_reach) == {"w", "q"}
+    for k, name in enumerate(("w", "q")):
+        assert abs(_modal(ol.t_reach[name])[k]) == pytest.approx(1e30, rel=1e-10), name  # brentq xtol 1e-15 s
 
 
 def test_unstable_closed_loop_refused():

@@ -28,6 +28,9 @@ from supercav.simulate.closedloop import RK4_STABILITY, Actuator
 from supercav.trimming import MAX_TRIM_DEFLECTION
 from supercav.vehicle import preset
 
+#: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
+pytestmark = pytest.mark.slow
+
 PAPER_K = np.array(cao2011.values(cao2011.K37))  # [Cao2011, eq. 37]
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -174,14 +177,20 @@ def test_the_hull_through_the_wall_is_flagged_without_planing():
     job = _job("paper", "none")
     c = job.check
     assert not c.planing and c.wall_crossing_t is not None
-    assert 0 < c.wall_crossing_t < float(job.result.t_stop)  # it leaves the cavity before it diverges
+    assert c.wall_crossing_t < float(job.result.t_stop)  # it leaves the cavity before it diverges
     assert any("crosses the cavity wall" in w for w in job.warnings)
     # the measure is the switching function h' of PitchModel: the same vehicle with a planing model
     v = job.trim.model.vehicle
     wet = PitchModel(dataclasses.replace(v, components=dataclasses.replace(v.components, planing="benchmark")),
                      job.trim.model.op)
     h = runcheck.transom_immersion(job.trim.model, job.result.outputs["transom_offset_m"])
-    assert np.allclose(h, wet.switching(job.result.x), rtol=0, atol=1e-12)
+    hs = wet.switching(job.result.x)
+    assert np.allclose(h, hs, rtol=0, atol=1e-12)
+    # the time and the peak from h' of the recorded states: its first zero, linear between the two records
+    t, k = job.result.t, int(np.argmax(hs > 0))
+    t_cross = t[k - 1] - hs[k - 1] * (t[k] - t[k - 1]) / (hs[k] - hs[k - 1])
+    assert k > 0 and c.wall_crossing_t == pytest.approx(t_cross, rel=0, abs=1e-12)  # h' to 1e-12, |dh'/dt| >> 1
+    assert c.peak_immersion == pytest.approx(hs.max(), rel=0, abs=1e-12)
 
 
 def test_planing_beyond_its_formula_is_flagged():
@@ -190,12 +199,32 @@ def test_planing_beyond_its_formula_is_flagged():
     assert c.planing and c.wall_crossing_t is None
     assert c.planing_beyond_t is not None and c.planing_beyond_t < float(job.result.t_stop)
     assert c.peak_immersion > runcheck.PLANING_MAX_IMMERSION and c.peak_planing_force_N > 1000.0
+    # recomputed from the recorded states: h' = |d|/R - R', d = L_t w_c / V (no cavity memory, small angle),
+    # the first crossing of h' = 1 linear between records, and the planing force of [DK2003] by hand,
+    # F = -rho pi R^2 V^2 [1 - (R'/(h'+R'))^2] (1+h')/(1+2h') d/L_t where h' > 0
+    m, r = job.trim.model, job.result
+    R, L, V = m.vehicle.body.radius, m.vehicle.transom_distance, float(m.op.speed)
+    Rp = (m.cavity_radius_transom - R) / R
+    x = dict(zip(r.state_names, r.x.T))
+    d = L * (x["w"] + x["q"] * (m.x_ref - m.x_c)) / V
+    h = np.abs(d) / R - Rp
+    t, k = r.t, int(np.argmax(h > 1.0))
+    # h' and the times from the same records: rounding only
+    t_cross = t[k - 1] + (1.0 - h[k - 1]) * (t[k] - t[k - 1]) / (h[k] - h[k - 1])
+    assert k > 0 and c.planing_beyond_t == pytest.approx(t_cross, rel=1e-12)
+    assert c.peak_immersion == pytest.approx(h.max(), rel=1e-12)
+    f = np.where(h > 0, -m.vehicle.water.density * math.pi * R**2 * V**2 * (1 - (Rp / (h + Rp)) ** 2)
+                 * (1 + h) / (1 + 2 * h) * d / L, 0.0)
+    assert c.peak_planing_force_N == pytest.approx(np.abs(f).max(), rel=1e-12)  # the same arithmetic reordered
     assert any("planing force leaves the range of its formula" in w for w in job.warnings)
 
 
 def test_the_tail_slap_limit_cycle_stays_inside_the_planing_formula():
     job = _job("dk2003", "gain", t_end=4.0)
-    assert job.check.planing_beyond_t is None and 0 < job.check.peak_immersion < runcheck.PLANING_MAX_IMMERSION
+    m = job.trim.model
+    h = m.switching(job.result.x)  # h' of the recorded states (no cavity memory in examples/dk2003.toml)
+    assert job.check.planing_beyond_t is None and job.check.peak_immersion < runcheck.PLANING_MAX_IMMERSION
+    assert job.check.peak_immersion == pytest.approx(h.max(), rel=1e-12) and h.max() > 0  # rounding; it slaps
     assert not job.warnings
 
 
@@ -218,6 +247,15 @@ def test_reproduce_prints_the_preset_geometry(rep):
 def test_reproduce_fig1_window_is_computed(rep):
     text = reproduce_markdown(rep)
     assert "both inside the 0-1.2 s window of the paper's Fig. 1" in text
+    # the end values against the closed form x(t) = A^-1 (e^{At} - I) B u of (33)-(34) from rest
+    import scipy.linalg
+
+    from supercav.jobs.printed import PAPER_A, PAPER_B
+
+    A, B = PAPER_A.values, PAPER_B.values
+    x = np.linalg.solve(A, (scipy.linalg.expm(A * 1.2) - np.eye(2)) @ B @ np.radians([1.0, 1.0]))
+    assert f"|w| = {abs(x[0]):.2g}, |q| = {abs(x[1]):.2g} at t = 1.2 s" in text
+    assert abs(x[0]) > 1e40  # far beyond the 1e30 the paper's figure reaches
     late = dataclasses.replace(rep.paper_open_loop, t_reach={"w": 1.5, "q": None})
     text = reproduce_markdown(dataclasses.replace(rep, paper_open_loop=late))
     assert "inside the 0-1.2 s window" not in text.replace("not inside the 0-1.2 s", "")

@@ -25,6 +25,34 @@ def _second_order_with_zero(z, wn=2.0, zeta=0.5):
     return A, np.array([0.0, wn**2]), np.array([1.0, 1.0 / z])
 
 
+def _closed_form(z, wn=2.0, zeta=0.5):
+    """y(t) and y'(t) of :func:`_second_order_with_zero` from rest, by hand: x = 1 - e^{-zeta wn t}(cos wd t
+    + zeta/sqrt(1-zeta^2) sin wd t), x' = wn/sqrt(1-zeta^2) e^{-zeta wn t} sin wd t, x'' from the ODE."""
+    s = math.sqrt(1 - zeta**2)
+    wd = wn * s
+
+    def x(t):
+        return 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / s * np.sin(wd * t))
+
+    def xd(t):
+        return wn / s * np.exp(-zeta * wn * t) * np.sin(wd * t)
+
+    return (lambda t: x(t) + xd(t) / z,
+            lambda t: xd(t) + (wn**2 * (1 - x(t)) - 2 * zeta * wn * xd(t)) / z)
+
+
+def _true_extrema(z, zeta=0.5, t_end=20.0):
+    """(max y, min y) of the closed form: a dense grid, each extremum refined by brentq on y' = 0."""
+    from scipy.optimize import brentq
+    y, yd = _closed_form(z, zeta=zeta)
+    t = np.linspace(0.0, t_end, 200001)
+    v = y(t)
+    out = []
+    for k in (int(np.argmax(v)), int(np.argmin(v))):
+        out.append(float(y(brentq(yd, t[k - 1], t[k + 1], xtol=1e-15))))
+    return out
+
+
 # -- overshoot ------------------------------------------------------------------------------------
 
 def test_overshoot_of_a_plain_second_order_is_kept():
@@ -42,7 +70,10 @@ def test_overshoot_beyond_the_limit_is_undefined_with_the_peak():
     from scipy.signal import lti, step
     _, y = step(lti(A, b[:, None], c[None, :], np.zeros((1, 1))), T=t)
     assert (np.max(y) - 1) * 100 > metrics.PERCENT_LIMIT  # MATLAB's stepinfo would print this percentage
-    assert m.overshoot is None and (m.undershoot is None or m.undershoot <= metrics.PERCENT_LIMIT)
+    ymax, ymin = _true_extrema(0.1)
+    assert m.overshoot is None and 100 * (ymax - 1) > metrics.PERCENT_LIMIT  # undefined because truly beyond
+    # the undershoot (69 %) is kept: the true -100 min y of the closed form (brentq to 1e-15 s: rounding only)
+    assert m.undershoot == pytest.approx(-100 * ymin, rel=1e-9)
     assert m.peak == pytest.approx(np.max(np.abs(y)), rel=1e-6)  # the peak is reported (sampled truth: 1e-6)
     assert "overshoot undefined" in m.note and f"{m.peak:.4g}" in m.note
     # the sampled metrics follow the same rule
@@ -54,8 +85,11 @@ def test_undershoot_and_overshoot_judged_apart():
     # a right-half-plane zero: the response first goes the wrong way by more than its final value
     A, b, c = _second_order_with_zero(-0.4, zeta=0.7)
     m = exact_step_info(A, b, c)
-    assert m.undershoot is None and "undershoot undefined" in m.note
-    assert m.overshoot is not None and 0 <= m.overshoot <= metrics.PERCENT_LIMIT
+    ymax, ymin = _true_extrema(-0.4, zeta=0.7)
+    assert m.undershoot is None and "undershoot undefined" in m.note and -100 * ymin > metrics.PERCENT_LIMIT
+    # the overshoot (13.7 %, after the wrong-way dip) is the true 100 (max y - 1) of the closed form
+    # (dense grid refined by brentq on y' = 0 to 1e-15 s: both exact to rounding)
+    assert m.overshoot == pytest.approx(100 * (ymax - 1), rel=1e-9)
 
 
 @pytest.mark.parametrize("name", ["paper", "dk2003", "paper_montecarlo", "dk2003_montecarlo"])

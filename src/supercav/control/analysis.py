@@ -19,11 +19,67 @@ from supercav.simulate.metrics import exact_step_info
 from supercav.simulate.response import TimeResponse
 
 __all__ = ["OpenLoop", "open_loop", "ClosedLoopSteps", "closed_loop_steps", "time_unit", "STEP_T_END_FACTOR",
-           "FrozenTimeStability", "frozen_time_stability", "GROWTH_LIMIT", "FAST_TIME_CONSTANTS"]
+           "FrozenTimeStability", "frozen_time_stability", "GROWTH_LIMIT", "FAST_TIME_CONSTANTS",
+           "sampled_closed_loop", "sampled_period_limit"]
 
 #: Closed-loop step window ``STEP_T_END_FACTOR / min|Re(pole)|`` [s]: about 2.5 settling times of the
 #: slowest mode.
 STEP_T_END_FACTOR = 10.0
+
+
+def sampled_closed_loop(A, B, K, period: float, delay_samples: int = 0) -> np.ndarray:
+    """Transition matrix of ``u = -K x`` through a zero-order hold of period ``period`` [s], exactly.
+
+    ``x[k+1] = Phi x[k] + Gamma u[k]`` with ``[[Phi, Gamma], [0, I]] = expm([[A, B], [0, 0]] T)`` (Franklin,
+    Powell and Workman, *Digital Control of Dynamic Systems*, 3rd ed., sec. 4.3).  With ``delay_samples = 1``
+    the control computed from ``x[k]`` is applied at ``k + 1`` (one sample of computation): the state is
+    ``(x[k], u[k])`` and ``u[k+1] = -K x[k]``.  The loop is stable when every eigenvalue has modulus < 1.
+    """
+    A, B, K = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (A, B, K))
+    n, m = B.shape
+    if delay_samples not in (0, 1):
+        raise ValueError(f"delay_samples must be 0 or 1, got {brief(delay_samples)}")
+    if not (period > 0 and math.isfinite(period)):
+        raise ValueError(f"sample period must be > 0 [s], got {brief(period)}")
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = scipy.linalg.expm(M * period)
+    Phi, Gam = E[:n, :n], E[:n, n:]
+    if delay_samples == 0:
+        return Phi - Gam @ K
+    return np.block([[Phi, Gam], [-K, np.zeros((m, m))]])
+
+
+def sampled_period_limit(A, B, K, delay_samples: int = 0, *, rtol: float = 1e-9) -> float:
+    """The longest sample period [s] up to which ``u = -K x`` through a zero-order hold stays stable.
+
+    The continuous loop ``A - B K`` must be stable: the sampled loop is then stable for short periods, and
+    the limit is the first period at which an eigenvalue of :func:`sampled_closed_loop` reaches the unit
+    circle, found on a logarithmic scan (8 points per octave from ``1e-6 / max|pole|``) and bisected to
+    ``rtol``.  The minimum control rate is its inverse.  ``inf`` when no period up to ``1e6 / min|pole|``
+    destabilises the loop.
+    """
+    A, B, K = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (A, B, K))
+    poles = np.linalg.eigvals(A - B @ K)
+    if not np.all(poles.real < 0):
+        raise ValueError("the continuous closed loop A - B K is not stable: no sample period keeps it stable")
+
+    def unstable(T):
+        return np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(A, B, K, T, delay_samples)))) >= 1.0
+
+    lo = 1e-6 / np.max(np.abs(poles))
+    if unstable(lo):
+        return float(lo)  # already at the scan's start: the limit is below it (no finer claim)
+    top = 1e6 / np.min(np.abs(poles))
+    while lo < top:
+        hi = lo * 2.0 ** 0.125
+        if unstable(hi):
+            while hi - lo > rtol * hi:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+            return float(lo)
+        lo = hi
+    return math.inf
 
 
 def time_unit(t_end: float) -> tuple[str, float]:

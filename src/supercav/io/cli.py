@@ -104,7 +104,8 @@ def _cmd_reproduce(args) -> int:
     print(f"poles {p.real:.3f} +- {abs(p.imag):.3f}i rad/s; K (37) {k37}")
     h = rep.hardware
     verdicts = ", ".join(f"{label}: {o['verdict']}" for label, o in h.outcomes().items())
-    print(f"(37) on real hardware: needs >= {h.required_rate_hz / 1e3:.3g} kHz control; {verdicts}")
+    print(f"(37) on real hardware: needs > {h.zoh_rate_hz / 1e3:.3g} kHz control through a zero-order hold, "
+          f"> {h.zoh_delay_rate_hz / 1e3:.3g} kHz with one sample of computation delay; {verdicts}")
     print(f"wrote {', '.join(str(v) for v in paths.values())} in {time.perf_counter() - t0:.1f} s")
     return 0
 

@@ -137,7 +137,11 @@ def _hardware_block(rep) -> dict:
         "settings": h.settings, "K_full": h.K, "states": list(names), "closed_loop_poles_model": h.poles,
         "delay_margin_s": {m.input_name: m.delay_margin_s for m in h.margins},
         "phase_margin_deg": {m.input_name: m.phase_margin_deg for m in h.margins},
-        "required_control_rate_hz": h.required_rate_hz, "bandwidth_rule_rate_hz": h.bandwidth_rate_hz,
+        "zoh_control_rate_hz": h.zoh_rate_hz, "zoh_one_sample_delay_control_rate_hz": h.zoh_delay_rate_hz,
+        "delay_margin_rate_hz": h.delay_margin_rate_hz,
+        "printed_plant_control_rate_hz": None if h.printed_plant_rates_hz is None else {
+            "zoh": h.printed_plant_rates_hz[0], "zoh_one_sample_delay": h.printed_plant_rates_hz[1]},
+        "bandwidth_rule_rate_hz": h.bandwidth_rate_hz,
         "saturating_disturbance_w_m_s": h.saturation_disturbance_w,
         "cases": h.outcomes(),
     }
@@ -194,7 +198,11 @@ def _crossing_sentence(ol) -> str:
                      f"{float(np.max(np.abs(ol.response.state(name)))):.3g})")
     reached = [ol.t_reach.get(n) for n in ol.response.state_names]
     if all(t is not None and t <= PAPER_FIG1_WINDOW_S for t in reached):
-        where = f"both inside the 0-{PAPER_FIG1_WINDOW_S:g} s window of the paper's Fig. 1, as the paper reports"
+        end = ", ".join(f"|{n}| = {abs(float(ol.response.state(n)[-1])):.2g}" for n in ol.response.state_names)
+        # the paper: "w and q responded between 0s to 1.2s ... The largest value could be reach 10^30"
+        where = (f"both inside the 0-{PAPER_FIG1_WINDOW_S:g} s window of the paper's Fig. 1, whose curves reach "
+                 f"about 1e30 at most; the exact response goes on growing, to {end} at t = {t_end:g} s, so the "
+                 "figure matches in when the divergence passes 1e30, not in the values it reaches by the window's end")
     elif any(t is not None and t <= PAPER_FIG1_WINDOW_S for t in reached):
         where = f"only partly inside the 0-{PAPER_FIG1_WINDOW_S:g} s window of the paper's Fig. 1"
     else:

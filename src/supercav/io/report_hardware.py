@@ -40,10 +40,15 @@ def hardware_markdown(hb: dict, speed: float) -> list[str]:
     cases = hb["cases"]
     L = ["## 8. The paper's design on real hardware", "",
          f"(37) applied to (w, q) of the nonlinear model (the identified preset), closed-loop poles "
-         f"{', '.join(_c(z) for z in hb['closed_loop_poles_model'])} rad/s. Smallest delay margin "
-         f"{1e6 * min(hb['delay_margin_s'].values()):.3g} us: a sample-and-hold controller (delay T/2) needs at least "
-         f"**{hb['required_control_rate_hz'] / 1e3:.3g} kHz**; the usual 20 x bandwidth rule asks for "
-         f"{hb['bandwidth_rule_rate_hz'] / 1e3:.3g} kHz. Its gains saturate a +-{st['deflection_limit_deg']:g} deg "
+         f"{', '.join(_c(z) for z in hb['closed_loop_poles_model'])} rad/s. Sampled through a zero-order hold "
+         f"(the loop discretised exactly), it stays stable above **{hb['zoh_control_rate_hz'] / 1e3:.3g} kHz**, and "
+         f"above **{hb['zoh_one_sample_delay_control_rate_hz'] / 1e3:.3g} kHz** when the control computed from one "
+         "sample is applied at the next (one sample of computation delay)"
+         + (f"; on the printed plant (33)-(34), whose B11 has the other sign, {pp['zoh'] / 1e3:.3g} and "
+            f"{pp['zoh_one_sample_delay'] / 1e3:.3g} kHz" if (pp := hb.get('printed_plant_control_rate_hz')) else "")
+         + f". (The smallest delay margin, {1e6 * min(hb['delay_margin_s'].values()):.3g} us, is a time scale, "
+         f"not a sampling requirement: its inverse, {hb['delay_margin_rate_hz'] / 1e3:.3g} kHz, is neither.) "
+         f"The usual 20 x bandwidth rule asks for {hb['bandwidth_rule_rate_hz'] / 1e3:.3g} kHz. Its gains saturate a +-{st['deflection_limit_deg']:g} deg "
          f"surface for a heave disturbance of {hb['saturating_disturbance_w_m_s']:.3g} m/s "
          f"({math.degrees(hb['saturating_disturbance_w_m_s'] / speed):.2g} deg of angle of attack).", "",
          f"Runs from a {st['disturbance_w']:g} m/s heave disturbance with actuators of +-{st['deflection_limit_deg']:g} "
@@ -87,9 +92,10 @@ def _finding(hb: dict) -> str:
     if tau > 0:
         f_act = 1.0 / (2 * math.pi * tau)
         words += f", {f_pole / f_act:.0f} times the {f_act:.0f} Hz bandwidth of the actuator"
-    ratio = hb["required_control_rate_hz"] / st["control_rate_hz"]
-    words += (f", and need a controller {ratio:.0f} times faster than {st['control_rate_hz']:g} Hz" if ratio > 1 else
-              f"; the {st['control_rate_hz']:g} Hz controller is fast enough for its delay margin")
+    ratio = hb["zoh_control_rate_hz"] / st["control_rate_hz"]
+    words += (f", and need a controller {ratio:.0f} times faster than {st['control_rate_hz']:g} Hz (zero-order hold, "
+              "no computation delay)" if ratio > 1 else
+              f"; the {st['control_rate_hz']:g} Hz zero-order hold keeps the linear loop stable")
     words += f"; its gains saturate a +-{st['deflection_limit_deg']:g} deg surface on a gust of " \
              f"{hb['saturating_disturbance_w_m_s']:.2g} m/s."
     if settled == [ideal]:

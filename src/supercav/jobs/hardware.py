@@ -1,7 +1,8 @@
 """The paper's design on real hardware (``supercav reproduce``, section 8; docs/hardware.md).
 
 The gain (37) on the nonlinear model of the paper preset: ideal, with actuators (position and rate limits,
-a first-order lag), with a sampled controller, and both; the control rate its delay margins require and
+a first-order lag), with a sampled controller, and both; the least control rate of a zero-order hold (exact
+discretisation of the loop, without and with one sample of computation delay) and
 the heave disturbance at which the deflection reaches its limit.  Each run takes the step of
 :func:`supercav.simulate.closedloop.default_step` (the fastest pole of the loop closed around the full model,
 the actuator lag, a tenth of the control period), is repeated at half the step
@@ -18,6 +19,7 @@ import numpy as np
 
 from supercav._validate import brief
 from supercav.control import loop_margins
+from supercav.control.analysis import sampled_period_limit
 from supercav.eom import PitchModel
 from supercav.linearization import linearize
 from supercav.jobs.runcheck import RunCheck, check_run, divergence
@@ -124,7 +126,10 @@ class HardwareStudy:
     K: np.ndarray  # over all states of the model
     poles: np.ndarray  # linear closed loop of the model with K
     margins: list
-    required_rate_hz: float  # sample rate whose hold delay (T/2) uses half the smallest delay margin
+    zoh_rate_hz: float  # least rate of a zero-order hold that keeps the linear loop stable (exact discretisation)
+    zoh_delay_rate_hz: float  # the same with one sample of computation delay
+    delay_margin_rate_hz: float  # 1 / (smallest delay margin): a scale, not a sampling requirement
+    printed_plant_rates_hz: tuple | None  # (zoh, zoh with one sample delay) on the printed (33)-(34), if given
     bandwidth_rate_hz: float  # 20 x the fastest closed-loop pole frequency
     saturation_disturbance_w: float  # heave disturbance [m/s] at which |K x| first reaches the limit
     settings: dict
@@ -138,7 +143,8 @@ class HardwareStudy:
 
 
 def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=None, rate_limit_deg=None,
-                   time_constant_s=None, control_rate_hz=None, disturbance_w=None, t_end=0.04) -> HardwareStudy:
+                   time_constant_s=None, control_rate_hz=None, disturbance_w=None, t_end=0.04,
+                   printed_plant=None) -> HardwareStudy:
     """Run a (w, q) gain on the nonlinear model: ideal, with actuators, sampled, and both.
 
     Parameters
@@ -151,6 +157,8 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
         Hardware settings; defaults :data:`HARDWARE_DEFAULTS`.
     t_end : float
         Simulated time [s] (the ideal closed loop settles in about 1 ms).
+    printed_plant : (A, B) or None
+        A printed (w, q) plant (the paper's (33)-(34)) on which the sampling limits are computed too.
     """
     hw = dict(HARDWARE_DEFAULTS)
     for key, val in (("deflection_limit_deg", deflection_limit_deg), ("rate_limit_deg", rate_limit_deg),
@@ -169,7 +177,12 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
     poles = np.linalg.eigvals(sub.A - sub.B @ K2)
     margins = loop_margins(sub.A, sub.B, K2, sub.input_names)
     dmin = min(m.delay_margin_s for m in margins)
-    required = 1.0 / dmin  # hold delay T/2 = dmin/2
+
+    def rates(A, B):  # least control rates [Hz]: zero-order hold, and with one sample of computation delay
+        return tuple(1.0 / sampled_period_limit(A, B, K2, d) for d in (0, 1))
+
+    zoh, zoh_delay = rates(sub.A, sub.B)
+    printed = None if printed_plant is None else rates(*printed_plant)
     bandwidth = 20.0 * float(np.max(np.abs(poles))) / (2 * np.pi)
     lim = math.radians(hw["deflection_limit_deg"])
     gain_w = float(np.max(np.abs(K2[:, 0])))
@@ -199,4 +212,5 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
         left = (rc.left_model_t, check_run(tp.model, half).left_model_t)
         cases.append(HardwareCase(label, period, acts, res, dt, why,
                                   compare_runs(res, half, spec.nodes, tp.x, div, dt, left=left), rc, div))
-    return HardwareStudy(K, poles, margins, required, bandwidth, lim / gain_w, hw, cases, tp.x.copy())
+    return HardwareStudy(K, poles, margins, zoh, zoh_delay, 1.0 / dmin, printed, bandwidth, lim / gain_w, hw, cases,
+                         tp.x.copy())

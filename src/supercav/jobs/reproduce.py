@@ -135,6 +135,6 @@ def reproduce(hardware: dict | None = None) -> Reproduction:
     idx = next((i for i, c in enumerate(cands) if decimals_match(c.K, PAPER_K, PAPER_K_DECIMALS)), None)
     chosen = cands[idx] if idx is not None else pl
     steps = closed_loop_steps(A, B, chosen.K, PAPER_STATES, pre.model.input_names)
-    hw = hardware_study(PitchModel(vehicle, op), PAPER_K, **(hardware or {}))
+    hw = hardware_study(PitchModel(vehicle, op), PAPER_K, printed_plant=(A, B), **(hardware or {}))
     return Reproduction(ident, pre, ol, poles, pl, idx, float(np.max(np.abs(chosen.K - PAPER_K))), steps,
                         pole_std, hw, surface_laws(vehicle, op))
