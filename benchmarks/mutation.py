@@ -192,8 +192,10 @@ def main(argv=None) -> int:
     if a.sample is not None and not a.report_only:
         generate()  # the current code's mutants: the sample is drawn from them
         population = load_results()
-        names = [n for n, (_, st) in population.items()
-                 if in_sample(n, a.sample, a.seed) and st not in KILLED]  # a survivor is re-tested: tests change
+        equivalent = load_equivalent()
+        # a survivor is re-tested (tests change), but not one judged equivalent: no test can kill it
+        names = [n for n, (_, st) in population.items() if in_sample(n, a.sample, a.seed) and st not in KILLED
+                 and not (n in equivalent and equivalent[n]["change"].strip() == mutant_change(n))]
     if not a.report_only and (names or a.sample is None):  # a sample all killed needs no run
         rc = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children),
                              *names], cwd=ROOT).returncode

@@ -282,3 +282,13 @@ def test_planing_trim_is_an_equilibrium_in_contact(comp):
     for s in ("w", "q", "u"):
         if s in model.state_names:
             assert abs(xdot[model.state_names.index(s)]) < 1e-7 * g, s  # the trim's 1e-10 relative, rounding
+
+
+def test_without_planing_the_delayed_switching_is_the_documented_constant():
+    # PitchModel.switching: "Without a planing model there is no boundary: a constant -1"; the delayed entry point
+    # says the same, for one state and for a batch (a different constant would move no event but is another value)
+    m = PitchModel(*preset("paper"))
+    assert not m.planing
+    x = np.zeros(len(m.state_names))
+    assert m.switching(x) == -1.0 and m.switching_delayed(x, x) == -1.0
+    assert np.array_equal(m.switching_delayed(np.zeros((3, len(x))), np.zeros((3, len(x)))), -np.ones(3))

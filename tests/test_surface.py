@@ -96,3 +96,16 @@ def test_self_consistency_flag_and_validation():
     with pytest.raises(ValueError, match="incidence_factor"):
         SurfaceReading(incidence_factor=3)
     assert np.all(np.isfinite(surface_force(100, 1, 0.1, S, C, RHO, SurfaceReading()).dfz))
+
+
+@pytest.mark.parametrize("field, bad, message", [
+    ("lift_sign", 0, r"^SurfaceReading\.lift_sign must be \+1 or -1, got 0$"),
+    ("deflection_sign", 2, r"^SurfaceReading\.deflection_sign must be \+1 or -1, got 2$"),
+    ("drag_sign", True, r"^SurfaceReading\.drag_sign must be \+1 or -1, got True$"),
+    ("incidence_factor", 3, r"^SurfaceReading\.incidence_factor must be 1 or 2, got 3$"),
+    ("resolution_factor", 2, r"^SurfaceReading\.resolution_factor must be 0 or 1, got 2$"),
+])
+def test_a_bad_reading_is_refused_with_its_field_named(field, bad, message):
+    # the one-line error names the class, the field and the value (the command line prints it as it is)
+    with pytest.raises(ValueError, match=message):
+        SurfaceReading(**{field: bad})

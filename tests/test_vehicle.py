@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from supercav.hydro.fins import immersed_area, immersed_span, span_for_area
-from supercav.vehicle import (PAPER_IDENTIFIED, Body, Cavitator, Fins, MassProperties, OperatingPoint, Vehicle,
-                              Water, preset)
+from supercav.vehicle import (PAPER_IDENTIFIED, Body, Cavitator, Components, Fins, MassProperties, OperatingPoint,
+                              Vehicle, Water, preset)
 
 TRAPZ = getattr(np, "trapezoid", None) or np.trapz
 
@@ -82,3 +82,15 @@ def test_frozen_and_replace():
         v.body = Body(0.06, 1.8)
     v2 = dataclasses.replace(v, mass=MassProperties(7.0, 0.6, 1.1))
     assert v2.mass.mass == 7.0 and v.mass.mass == 6.0
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Body(radius=0.05, length=0.0), "Body.length must be > 0 [m], got 0.0"),
+    (lambda: Body(radius=-1.0, length=1.0), "Body.radius must be > 0 [m], got -1.0"),
+    (lambda: Components(cavity_memory="yes"), "Components.cavity_memory must be true or false, got 'yes'"),
+])
+def test_a_bad_value_is_refused_in_one_whole_line(make, message):
+    # the whole line, unit and offending value included: the command line prints it as it is
+    with pytest.raises(ValueError) as err:
+        make()
+    assert str(err.value) == message
