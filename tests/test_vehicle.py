@@ -88,6 +88,7 @@ def test_frozen_and_replace():
     (lambda: Body(radius=0.05, length=0.0), "Body.length must be > 0 [m], got 0.0"),
     (lambda: Body(radius=-1.0, length=1.0), "Body.radius must be > 0 [m], got -1.0"),
     (lambda: Components(cavity_memory="yes"), "Components.cavity_memory must be true or false, got 'yes'"),
+    (lambda: MassProperties(mass=0.0, pitch_inertia=1.0, cg_station=1.0), "MassProperties.mass must be > 0 [kg], got 0.0"),
 ])
 def test_a_bad_value_is_refused_in_one_whole_line(make, message):
     # the whole line, unit and offending value included: the command line prints it as it is
