@@ -112,6 +112,9 @@ def report(results, equivalent, sample=None) -> str:
     for name, (module, st) in results.items():
         c = by_module[module]
         c["generated"] += 1
+        e = equivalent.get(name)
+        if st in UNCHECKED and e is not None and e["change"].strip() == mutant_change(name):
+            st = "survived"  # judged equivalent on its change (not re-run: no test can kill it)
         if st in UNCHECKED:
             continue
         c["checked"] += 1
@@ -119,7 +122,6 @@ def report(results, equivalent, sample=None) -> str:
             c["killed"] += 1
             continue
         change = mutant_change(name)
-        e = equivalent.get(name)
         if e is not None and e["change"].strip() == change:
             c["equivalent"] += 1
             survivors.append((module, name, st, change, e["reason"]))
