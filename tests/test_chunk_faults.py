@@ -324,10 +324,11 @@ def test_a_failed_fresh_run_leaves_the_finished_run_intact(runs, tmp_path, monke
     assert ("untouched" in last) if where == "an interrupt" else ("No space left on device" in last), err
     assert _snapshot(d) == before  # the finished run's chunks, manifest, table, summary and record, byte for byte
 
-    # the failed run is completed by --resume from its own chunks, and then replaces the finished run
+    # the failed run is completed by --resume from its own chunks (the --force it was started with holds: no
+    # second --force, which --resume refuses), and then replaces the finished run
     monkeypatch.undo()
     rc, out, err = run(["montecarlo", MC, "--n", str(N), "--seed", "3", "--chunk-size", str(CHUNK), "--out", str(d),
-                        "--force", "--resume", "--no-figures"])
+                        "--resume", "--no-figures"])
     assert rc == 0, err
     kept = 4 if where in ("the table", "the figures") else 1
     assert f"reused {kept}" in out

@@ -81,6 +81,8 @@ def test_leave_out_a_named_entry(paper):
     res = identify(*paper, at="zero", leave_out="A12")
     assert res.best.left_out == "A12" and res.outlier["entry"] == "A12"
     assert not res.entries[1]["fitted"]
+    # named by the user, not found by the search: not called an outlier
+    assert res.outlier["asked"] is True
     with pytest.raises(ValueError, match="leave_out"):
         identify(*paper, leave_out="C11")
     with pytest.raises(ValueError, match="at must be"):
@@ -164,3 +166,23 @@ def test_bad_printed_input(paper):
     with pytest.raises(ValueError, match="zero"):
         identify(*paper, PrintedMatrix([["0", "1"], ["1", "1"]]), PAPER_B)
     assert PAPER_A.digits.tolist() == [[6, 6], [6, 5]]
+
+
+def test_the_search_finds_the_outlier_and_the_fit_reproduces(ident):
+    # the preset search (auto) leaves A22 out and every fitted entry is within 0.6 half-units (README table)
+    assert ident.outlier["entry"] == "A22" and ident.outlier["asked"] is False
+    assert ident.reproduces and ident.misses == []
+
+
+def test_matrices_that_no_reading_fits_are_not_called_reproduced(paper):
+    # every entry rounded to two significant digits and B21 divided by ten: no reading of eqs. (3) and (9) gives
+    # B21 / B11 = 1.2 (the paper's ratio is 12.4, fixed by the fin and cavitator stations), so at least B21 misses
+    A = PrintedMatrix([["-20", "150"], ["250", "-270"]])
+    B = PrintedMatrix([["1200", "-640"], ["1500", "-780"]])
+    res = identify(*paper, A, B, at="zero", leave_out="none")
+    assert not res.reproduces
+    names = [m[0] for m in res.misses]
+    by_name = {e["name"]: e["half_units"] for e in res.entries}
+    assert names[0] == "B21" and all(by_name[k] > 2.0 for k in names)
+    assert [h for _, h in res.misses] == sorted((h for _, h in res.misses), reverse=True)
+    assert all(by_name[e] <= 2.0 for e in by_name if e not in names)

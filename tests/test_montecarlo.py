@@ -406,10 +406,12 @@ def test_the_estimate_and_the_limit(dk_problem, tmp_path, monkeypatch):
 
     cols = len(record_columns(dk_problem))
     est = runner.estimate_run(dk_problem, 10**6)
-    assert (est.columns, est.table_bytes, est.memory_bytes, est.disk_bytes) == (cols, 8 * cols * 10**6,
-                                                                                 8 * cols * 10**6, 16 * cols * 10**6)
+    # memory: the fitted peak of the command, 2 bytes per table byte and 320 MB (runner.MEMORY_PER_TABLE_BYTE)
+    assert (est.columns, est.table_bytes, est.memory_bytes, est.disk_bytes) == (
+        cols, 8 * cols * 10**6, 2 * 8 * cols * 10**6 + 320 * 10**6, 16 * cols * 10**6)
     assert est.cpu_s == pytest.approx(10**6 * runner.SAMPLE_CPU_S)
-    monkeypatch.setattr(runner, "_physical_memory", lambda: 8 * cols * 30)  # room for the table of 30 samples
+    # room for 30 samples: 80 % of the machine holds the fixed part and twice the table of 30 samples
+    monkeypatch.setattr(runner, "_physical_memory", lambda: (320 * 10**6 + 2 * 8 * cols * 30) / 0.8)
     assert len(run_montecarlo(dk_problem, 30, 1, progress=_quiet(30)).columns["index"]) == 30
     with pytest.raises(ValueError, match=r"--n 31 cannot fit: .* this machine has .* allowed here --n in \[1, 30\]$"):
         run_montecarlo(dk_problem, 31, 1)

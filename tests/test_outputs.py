@@ -292,9 +292,11 @@ def test_ctrl_c_on_a_dask_run_is_one_line(tmp_path):
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
-    lines = [ln for ln in err.splitlines() if not ln.startswith(("supercav montecarlo:", "note:", "montecarlo:"))]
+    # the command's own lines: exactly one says it was interrupted (a loaded machine may add a log line of the
+    # Dask scheduler, which is not the command's and is not a traceback)
+    lines = [ln for ln in err.splitlines() if ln.startswith("supercav:")]
     assert p.returncode == 130 and len(lines) == 1 and lines[0].startswith("supercav: interrupted:"), err[-2000:]
-    assert "Traceback" not in err
+    assert "Traceback" not in err, err[-2000:]
 
 
 @pytest.mark.parametrize("other, why", [

@@ -168,7 +168,13 @@ def _cmd_identify(args) -> int:
         bar.set_stage("fitting every reading, expansion point and left-out entry")
         ident = identify(vehicle, op, A, B, at=args.at, leave_out=args.leave_out)
     best = ident.best
-    print(f"best self-consistent reading: cavitator '{best.cavitator.name}', fins '{best.fins.name}'")
+    if not ident.reproduces:
+        worst, hu = ident.misses[0]
+        print(f"warning: no reading reproduces the printed matrices: the closest fit misses {len(ident.misses)} of "
+              f"its {int(best.fitted.sum())} fitted entries by more than one unit of the last printed digit "
+              f"(largest: {worst}, {hu:.3g} half-units)", file=sys.stderr)
+    print(f"{'best' if ident.reproduces else 'closest'} self-consistent reading: cavitator "
+          f"'{best.cavitator.name}', fins '{best.fins.name}'")
     print(f"expansion point: {best.at} ({POINT_DESCRIPTIONS[best.at]}); "
           f"left out: {best.left_out or 'none'} (search: --at {args.at} --leave-out {args.leave_out})")
     for k, v in best.params.items():
@@ -185,13 +191,14 @@ def _cmd_identify(args) -> int:
     print(f"{ident.n_full} of {len(ident.entries)} entries reproduce all their printed digits (magnitudes)")
     o = ident.outlier
     if o is not None:
-        print(f"outlier {o['entry']}: {o['half_units']:.3g} half-units of its last printed digit ({o['relative']:.2e} "
+        print(f"{'left out as asked' if o['asked'] else 'outlier'} {o['entry']}: {o['half_units']:.3g} half-units of its last printed digit ({o['relative']:.2e} "
               "relative)" + (f"; the identity of A asks for {o['identity_value']:.7g}" if "identity_value" in o else ""))
     ch = ident.checks["A_identity"]
     print(f"A identity residual {ch['relative_residual']:.2e} (rounding bound {ch['rounding_bound']:.2e}); "
           f"fit RMS {best.rms:.2e}; sign mismatch: {', '.join(ident.sign_mismatch) or 'none'}")
     if args.json is not None:
         data = {"params": best.params, "entries": ident.entries, "checks": ident.checks, "outlier": o,
+                "reproduces": ident.reproduces, "misses": [{"entry": k, "half_units": h} for k, h in ident.misses],
                 "linearization_point": best.at, "left_out": best.left_out, "full_digits": ident.n_full,
                 "mean_density_ratio": ident.mean_density_ratio,
                 "cavitator_reading": best.cavitator.name, "fin_reading": best.fins.name}

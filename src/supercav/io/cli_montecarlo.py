@@ -12,6 +12,7 @@ writes (a second writer is refused), and a folder holding a Monte Carlo run is r
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import time
@@ -23,6 +24,7 @@ from supercav._validate import brief
 from supercav.io.config import load_config, load_controller_data, load_schedule
 from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, out_folder
 from supercav.jobs.montecarlo import nominal_controller, problem_from_config
+from supercav.montecarlo.chunks import STAGING
 from supercav.uncertainty import is_actuator_path
 
 import numpy as np
@@ -52,6 +54,9 @@ def parse_range(text: str, name: str) -> np.ndarray:
             num = int(parts[2])
             if num < 1:
                 raise ValueError
+            if num == 1 and float(parts[0]) != float(parts[1]):  # linspace(A, B, 1) is [A]: B would be dropped
+                raise ValueError(f"--{name} A:B:1 is the one point A, and B = {brief(parts[1])} would be dropped: "
+                                 f"give A alone or N >= 2 points, got {brief(text)}")
             if num > MAX_GRID_POINTS:  # before the grid is built: N = 1e14 is refused, not allocated
                 raise ValueError(f"--{name} must have at most {MAX_GRID_POINTS} points (a design at each), got "
                                  f"N = {brief(num)} in {brief(text)}")
@@ -94,6 +99,10 @@ def load_problem(path, controller: str | None = None, nonlinear: bool = False):
     """
     cfg = load_config(path)
     schedule = load_schedule(cfg.design.schedule) if cfg.design.controller == "schedule" else None
+    if controller is not None and controller not in ("place", "lqr") and not Path(controller).exists() \
+            and Path(controller).suffix.lower() not in (".toml", ".json"):
+        raise ValueError(f"--controller must be 'place', 'lqr' or a controller file (.toml or .json), got "
+                         f"{brief(controller)}: no such design and no such file")
     if controller is not None and controller not in ("place", "lqr"):
         ctrl = nominal_controller(cfg, file_data=load_controller_data(controller), source=str(controller))
     else:
@@ -105,6 +114,21 @@ _CONTROLLER_FILE = ("'place', 'lqr', or a controller file (TOML, or JSON by its 
                     "feedback_states = [state names] and gain = [[...], [...]] (rows delta_c, delta_f; one column per "
                     "feedback state) [rad per state unit], u = u_trim - gain (x_fb - x_fb,trim); or a gain schedule "
                     "file written by supercav schedule (default: the configuration's controller)")
+
+
+def _whole(text: str) -> int:
+    """An argparse type: a whole number written as an integer or in e-notation (``1000``, ``1e3``)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v) or v != int(v):
+        raise argparse.ArgumentTypeError(f"must be a whole number (1000 or 1e3), got {brief(text)}")
+    return int(v)
 
 
 def add_montecarlo_parser(subparsers, **kw):
@@ -119,7 +143,7 @@ def add_montecarlo_parser(subparsers, **kw):
                                      "files and manifest.json of --resume). The folder is locked while the run "
                                      "writes.", **kw)
     p.add_argument("config", metavar="CONFIG.toml", help="vehicle configuration with an [uncertainty] section")
-    p.add_argument("--n", type=int, required=True, help="number of samples, 1 to 1e12")
+    p.add_argument("--n", type=_whole, required=True, help="number of samples, 1 to 1e12 (1000 or 1e3)")
     p.add_argument("--seed", type=int, required=True, help="seed, >= 0 (each sample's stream: seed and index)")
     p.add_argument("--controller", default=None, metavar="FILE|place|lqr", help=_CONTROLLER_FILE)
     p.add_argument("--nonlinear", action="store_true", help="also a nonlinear closed-loop run per sample")
@@ -127,9 +151,12 @@ def add_montecarlo_parser(subparsers, **kw):
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of a running Dask scheduler")
     p.add_argument("--out", default=None, metavar="DIR",
                    help=f"output folder (default: {DEFAULT_ROOT}/montecarlo-<config stem>)")
-    p.add_argument("--resume", action="store_true", help="complete the missing chunks of an interrupted run")
-    p.add_argument("--force", action="store_true", help="replace the run (or other results) found in --out")
-    p.add_argument("--chunk-size", type=int, default=None, dest="chunk_size",
+    p.add_argument("--resume", action="store_true",
+                   help="complete the missing chunks of an interrupted run (one started with --force completes and "
+                        "then replaces the run it was started beside)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the run (or other results) found in --out; not with --resume")
+    p.add_argument("--chunk-size", type=_whole, default=None, dest="chunk_size",
                    help="samples per chunk, 1 to 1e7 (default: [montecarlo] chunk_size or 1000)")
     p.add_argument("--no-figures", action="store_true", dest="no_figures", help="skip the figures")
     p.set_defaults(func=cmd_montecarlo)
@@ -163,11 +190,19 @@ def cmd_montecarlo(args) -> int:
                              f"{flag} must be an integer in [1, {hi}], got {brief(v)}")
     if args.seed is None or args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {brief(args.seed)}")
-    out = out_folder(getattr(args, "out", None), "montecarlo", args.config)
     force = getattr(args, "force", False)
+    if force and args.resume:
+        raise ValueError("--resume and --force contradict each other: --resume completes the run in --out, "
+                         "--force replaces it; give one")
+    out = out_folder(getattr(args, "out", None), "montecarlo", args.config)
     options = {"n": args.n, "seed": args.seed, "controller": args.controller, "nonlinear": args.nonlinear}
-    folder = OutputFolder(out, "montecarlo", args.config, options, force=force,
-                          allow=("chunks", "manifest.json") if args.resume else ())
+    # A run started with --force beside another run's results writes its chunks to a staging folder and replaces
+    # the other run only when it has finished: resuming it completes what --force began (the runner checks that
+    # the staged chunks are this run's), so the other run's results do not block --resume.
+    staged = args.resume and (out / STAGING).is_dir() and not (out / STAGING).is_symlink()
+    # the chunks of an interrupted run are judged below (--resume completes them), not as another run's files
+    folder = OutputFolder(out, "montecarlo", args.config, options, force=force or staged,
+                          allow=("chunks", "manifest.json"))
     folder.check()
     prev = None if force or args.resume else _previous_run(out)
     if prev is not None:
@@ -209,6 +244,9 @@ def _montecarlo(args, out, folder, write_outputs, run_montecarlo) -> int:
         _say(f"supercav: interrupted: the finished chunks are kept in {out}; rerun the same command with --resume "
              "to complete")
         return 130
+    # the output phase of a large run takes a while after the bar's 100 %: say what it does
+    _say(f"supercav montecarlo: writing the sample table and summary.json"
+         + ("" if args.no_figures else " and the figures"))
     with output_set():  # the table, summary.json and the figures: all or none
         paths = write_outputs(res, problem, out)
         figs = {}

@@ -111,7 +111,7 @@ def identification_markdown(ident, tp, op, v) -> list:
          f"{'raises' if best.cavitator.deflection_sign > 0 else 'lowers'} the incidence;",
          f"- fins, eqs. (7)-(9): **{best.fins.name}**, with a positive delta_f giving an upward force;",
          f"- expansion point: **{best.at}**, {POINT_DESCRIPTIONS[best.at]};",
-         f"- entries fitted: {'all eight' if best.left_out is None else f'all but {best.left_out} (the outlier)'}.",
+         f"- entries fitted: {'all eight' if best.left_out is None else f'all but {best.left_out} (' + ('left out as asked' if ident.outlier['asked'] else 'the outlier') + ')'}.",
          ""]
     return L
 

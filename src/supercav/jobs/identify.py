@@ -81,6 +81,9 @@ FIN_READINGS = (
     SurfaceReading(lift_sign=-1, drag_sign=-1, incidence_factor=2,
                    name="printed (9), alpha_f in the fin frame"),
 )
+#: A fitted entry within this many half-units of its last printed digit (one unit of that digit) is reproduced:
+#: the printed value is then a rounding of the model's to within one unit; the paper's entries are within 0.6.
+REPRODUCED_HALF_UNITS = 2.0
 #: Points of the expansion (18)-(32): the level-flight trim, or zero deflections and zero incidence.
 LINEARIZATION_POINTS = ("trim", "zero")
 #: What the expansion points are, for reports.
@@ -204,7 +207,8 @@ class Identification:
         Base vehicle with the identified parameters.
     op : OperatingPoint
     outlier : dict or None
-        The entry the best fit leaves out, with its size and what the identity of A says about it.
+        The entry the best fit leaves out, with its size and what the identity of A says about it; ``asked``:
+        named by ``leave_out`` (not found by the search, so not evidence of an outlier).
     search : dict
         ``at`` and ``leave_out`` as requested.
     """
@@ -249,6 +253,20 @@ class Identification:
         [DK2003], volume ``(7/9) pi R^2 L``."""
         b = self.vehicle.body
         return self.best.params["mass_kg"] / (self.vehicle.water.density * 7.0 / 9.0 * math.pi * b.radius**2 * b.length)
+
+    @property
+    def misses(self) -> list:
+        """``(entry, half-units)`` of the fitted entries of the best fit that miss their printed value by more than
+        :data:`REPRODUCED_HALF_UNITS` half-units of its last printed digit (magnitudes), largest first."""
+        out = [(e["name"], float(e["half_units"])) for e in self.entries
+               if e["fitted"] and not e["half_units"] <= REPRODUCED_HALF_UNITS]
+        return sorted(out, key=lambda m: -m[1])
+
+    @property
+    def reproduces(self) -> bool:
+        """Whether the best fit reproduces every fitted entry to within one unit of its last printed digit: if
+        not, no reading of the search explains the printed matrices and the best fit is only the closest."""
+        return self.best.ok and not self.misses
 
     def leave_one_out(self, fit: ReadingFit | None = None) -> list:
         """The fits of the same readings and point as ``fit`` (default: the best), none left out first."""
@@ -351,13 +369,14 @@ def _start(fit: ReadingFit) -> list:
     return [fit.params[k] for k in ("mass_kg", "pitch_inertia_kg_m2", "cg_station_m", "fin_immersed_area_m2")]
 
 
-def _outlier(best: ReadingFit, checks: dict) -> dict | None:
+def _outlier(best: ReadingFit, checks: dict, asked: bool) -> dict | None:
+    """The left-out entry of ``best``: found by the search (``asked`` False, an outlier) or named by the user."""
     if best.left_out is None:
         return None
     i = ENTRY_NAMES.index(best.left_out)
     model = float(np.concatenate([best.A.ravel(), best.B.ravel()])[i])
     implied = checks["A_identity"]["implied"]
-    out = {"entry": best.left_out, "model": model, "half_units": best.half_units[i],
+    out = {"entry": best.left_out, "asked": bool(asked), "model": model, "half_units": best.half_units[i],
            "relative": float(best.rel_error[i]), "digits": best.digits[i], "printed_digits": best.printed_digits[i],
            "others_full": int(sum(d == p for k, (d, p) in enumerate(zip(best.digits, best.printed_digits)) if k != i)),
            "identity": {k: dict(v) for k, v in implied.items()}}
@@ -468,4 +487,5 @@ def identify(
     checks = printed_consistency(A, B, op.speed, base.fins.distance)
     return Identification(best=best, fits=fits, free_distance=free, printed_A=A, printed_B=B,
                           entries=entries, checks=checks, vehicle=best.vehicle, op=op,
-                          outlier=_outlier(best, checks), search={"at": at, "leave_out": leave_out})
+                          outlier=_outlier(best, checks, leave_out not in ("auto", "none")),
+                          search={"at": at, "leave_out": leave_out})

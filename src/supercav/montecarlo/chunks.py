@@ -175,8 +175,8 @@ def choose_folder(out: Path, man: dict, resume: bool) -> Path:
 
 def prepare_folder(folder: Path, man: dict, resume: bool) -> None:
     """Check the manifest of a resumed run and the chunk names (a folder named like a chunk is refused); remove
-    the chunk files that are not of this run's chunking; write this run's manifest.  Called with the folder
-    locked, before any work."""
+    the chunk files that are not of this run's chunking and the temporary files of a writer that was killed;
+    write this run's manifest.  Called with the folder locked, before any work."""
     if (folder.exists() or folder.is_symlink()) and not folder.is_dir():
         raise ValueError(f"{folder} is a file, not a folder of chunk files: supercav did not write it; remove it or "
                          "use another --out")
@@ -196,6 +196,9 @@ def prepare_folder(folder: Path, man: dict, resume: bool) -> None:
                              f"{', '.join(diff)}); use another --out or run without --resume")
     n, cs = man["n"], man["chunk_size"]
     for f in folder.iterdir():
+        if _TEMP_NAME.fullmatch(f.name) and f.is_file() and not f.is_symlink():
+            f.unlink()  # the half-written file of a writer that was killed (the folder is locked: none writes now)
+            continue
         m = _CHUNK_NAME.fullmatch(f.name)
         if m is None:
             continue

@@ -63,6 +63,13 @@ SAMPLE_CPU_S = 40e-6
 #: CPU time of one Runge-Kutta step of one sample's nonlinear run [s]: 4.6 us measured (dk2003_montecarlo,
 #: 626 steps, 2.9 ms per sample); for the estimate only.
 NONLINEAR_STEP_CPU_S = 4.6e-6
+#: Peak resident memory of ``supercav montecarlo`` per byte of the table, and its fixed part [B]: a line through
+#: the two measured peaks of dk2003_montecarlo, 388 MB at n = 2e5 (a 50 MB table) and 739 MB at n = 1e6 (a 248 MB
+#: table), rounded up (1.77 and 300 MB fitted).
+MEMORY_PER_TABLE_BYTE = 2.0
+MEMORY_FIXED_BYTES = 320 * 10**6
+#: Share of the machine's memory a run may plan to use: the rest is left to the system and other processes.
+MEMORY_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -77,8 +84,9 @@ class RunEstimate:
         ``n * columns * 8`` [B]: the table alone, as 8-byte numbers (a lower bound of the Parquet file and of
         the chunk files, each).
     memory_bytes : int
-        Memory the summary needs [B]: it holds the table's columns (measured: 1.06 to 1.6 times
-        ``table_bytes``), so ``table_bytes`` is a lower bound.
+        Peak memory of the command [B], :data:`MEMORY_PER_TABLE_BYTE` ``* table_bytes +``
+        :data:`MEMORY_FIXED_BYTES`: the summary holds the table's columns, and the table writer and the
+        figures copy some of them.
     disk_bytes : int
         Disk the run writes [B]: its chunk files and the table, ``2 * table_bytes`` at least.
     cpu_s : float
@@ -95,7 +103,8 @@ class RunEstimate:
     def text(self) -> str:
         """One phrase: the table, the memory, the disk and the time."""
         return (f"its table alone is {self.n:.3g} samples x {self.columns} columns x 8 bytes = "
-                f"{_bytes(self.table_bytes)}, held in memory by the summary and written twice (chunk files and "
+                f"{_bytes(self.table_bytes)}, held in memory by the summary (the run needs about "
+                f"{_bytes(self.memory_bytes)}) and written twice (chunk files and "
                 f"samples table: {_bytes(self.disk_bytes)} of disk), and it would take about "
                 f"{_duration(self.cpu_s)} of one core")
 
@@ -122,7 +131,8 @@ def estimate_run(problem: MonteCarloProblem, n: int) -> RunEstimate:
     per = SAMPLE_CPU_S
     if problem.nonlinear is not None:
         per += NONLINEAR_STEP_CPU_S * problem.nonlinear.steps
-    return RunEstimate(int(n), cols, table, table, 2 * table, float(n) * per)
+    memory = int(MEMORY_PER_TABLE_BYTE * table) + MEMORY_FIXED_BYTES
+    return RunEstimate(int(n), cols, table, memory, 2 * table, float(n) * per)
 
 
 def _physical_memory() -> int | None:
@@ -155,8 +165,10 @@ def _check_fits(problem, n: int, out, resume: bool) -> None:
     need_disk = est.table_bytes if resume else est.disk_bytes  # resumed: its chunk files are (partly) written
     per = est.columns * 8
     limits = []
-    if mem is not None and est.memory_bytes > mem:
-        limits.append((mem // per, f"this machine has {_bytes(mem)} of memory"))
+    if mem is not None and est.memory_bytes > MEMORY_SHARE * mem:
+        room = MEMORY_SHARE * mem - MEMORY_FIXED_BYTES
+        limits.append((room // (MEMORY_PER_TABLE_BYTE * per),
+                       f"this machine has {_bytes(mem)} of memory (a run may plan {MEMORY_SHARE:.0%} of it)"))
     if free is not None and need_disk > free:
         limits.append((free // (per if resume else 2 * per), f"{_bytes(free)} of disk are free in {out}"))
     if limits:
@@ -228,12 +240,19 @@ class _Counter:
 _WORKER_LOG = "DASK_LOGGING__DISTRIBUTED"
 
 
-def _client(workers: int, scheduler: str | None):
+def _require_distributed() -> None:
+    """Refuse (ValueError, one line) a distributed run when dask.distributed cannot be imported."""
     try:
-        from distributed import Client, LocalCluster
+        import distributed  # noqa: F401
     except ImportError:
         raise ValueError("--workers > 1 and --scheduler need dask.distributed: "
                          "pip install 'supercav[distributed]'") from None
+
+
+def _client(workers: int, scheduler: str | None):
+    _require_distributed()
+    from distributed import Client, LocalCluster
+
     if scheduler:
         try:
             return Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s"), None
@@ -277,6 +296,8 @@ def _check_args(problem, n, seed, workers, cs, resume, out, keep_columns):
                          f"memory), got {brief(cs)}")
     if resume and out is None:
         raise ValueError("--resume needs the output folder of the interrupted run (--out)")
+    if workers > 1:  # before any folder or file: a refused run leaves nothing behind
+        _require_distributed()
     if not keep_columns and out is None:
         raise ValueError("keep_columns=False needs an output folder (the results stay on disk)")
     _check_fits(problem, int(n), out, resume)
