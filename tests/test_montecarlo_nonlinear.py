@@ -474,10 +474,10 @@ def test_cli_notes_actuators_without_nonlinear(tmp_path, capsys):
 # -- [montecarlo] step-grid settings ------------------------------------------------------------------
 
 @pytest.mark.parametrize("table, match", [
-    ({"nonlinear_dt_growth": 0.9}, "nonlinear_dt_growth must be a number >= 1"),
-    ({"nonlinear_dt_growth": "1.05"}, "nonlinear_dt_growth must be a number >= 1"),
-    ({"nonlinear_dt_growth": float("inf")}, "nonlinear_dt_growth must be a number >= 1"),
-    ({"nonlinear_dt_max_factor": 0.5}, "nonlinear_dt_max_factor must be a number >= 1"),
+    ({"nonlinear_dt_growth": 0.9}, "nonlinear_dt_growth must be a finite number >= 1"),
+    ({"nonlinear_dt_growth": "1.05"}, "nonlinear_dt_growth must be a finite number >= 1"),
+    ({"nonlinear_dt_growth": float("inf")}, "nonlinear_dt_growth must be a finite number >= 1"),
+    ({"nonlinear_dt_max_factor": 0.5}, "nonlinear_dt_max_factor must be a finite number >= 1"),
     ({"nonlinear_hold_steps": -1}, "nonlinear_hold_steps must be an integer >= 0"),
     ({"nonlinear_hold_steps": 2.5}, "nonlinear_hold_steps must be an integer >= 0"),
     ({"nonlinear_hold_steps": True}, "nonlinear_hold_steps must be an integer >= 0"),

@@ -360,8 +360,10 @@ def test_memory_is_the_least_of_the_machine_and_its_cgroup(mc_problem, monkeypat
     monkeypatch.setattr(runner.os, "sysconf", lambda name: 4096 if name == "SC_PAGE_SIZE" else 4 * 2**20)  # 16 GiB
     assert runner._physical_memory() == 10**9
     per = len(record_columns(mc_problem)) * 8
-    most = 10**9 // per   # the samples whose table fits in 1 GB
-    with pytest.raises(ValueError, match=rf"this machine has 1 GB of memory: allowed here --n in \[1, {most}\]"):
+    # the samples whose planned peak (twice the table and 320 MB) fits in 80 % of 1 GB
+    most = int((0.8 * 10**9 - 320 * 10**6) // (2.0 * per))
+    with pytest.raises(ValueError, match=rf"this machine has 1 GB of memory \(a run may plan 80% of it\): allowed "
+                                         rf"here --n in \[1, {most}\]"):
         runner.run_montecarlo(mc_problem, 10**9, 1)
 
     def no_sysconf(name):
@@ -438,9 +440,9 @@ def test_config_messages_of_design_weights_schedule_and_fin_reading():
 
     poles = "poles = [[-6136.991, 6939.319], [-6136.991, -6939.319]]"
     # the range of config_ranges: an LQR weight in (0, 1e12]
-    with pytest.raises(ValueError, match=r"^\[design\] lqr_q\.lqr_q must be > 0 and <= 1e\+12 \[1/state unit\^2\]"):
+    with pytest.raises(ValueError, match=r"^\[design\] lqr_q\[1\] must be > 0 and <= 1e\+12 \[1/state unit\^2\]"):
         loads_config(_paper_text(poles, "lqr_q = [1.0, 1e13]"))
-    with pytest.raises(ValueError, match=r"^\[design\] lqr_r\.lqr_r must be a number, got 'x'"):
+    with pytest.raises(ValueError, match=r"^\[design\] lqr_r\[0\] must be a number, got 'x'"):
         loads_config(_paper_text(poles, 'lqr_r = ["x"]'))
     with pytest.raises(ValueError, match=r"^\[simulation\] schedule must be the path of a gain schedule file "
                                          r"\(supercav schedule\), got ''"):

@@ -144,7 +144,7 @@ def _real(owner: str, name: str, value, unit: str):
             raise ValueError(f"{owner}.{name} must be real numbers [{unit}], got an array of {value.dtype}")
         return value.astype(float, copy=False)
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise ValueError(f"{owner}.{name} must be a real number [{unit}], got {_short(value)}")
+        raise ValueError(f"{owner}.{name} must be a real number [{unit}], got {brief(value)}")
     return float(value)
 
 
@@ -157,11 +157,8 @@ def brief(value, limit: int = 60) -> str:
     >>> brief([0.5] * 1000, 20)
     '[0.5, 0.5, 0.5, 0.5,...'
     """
-    text = repr(value)
+    text = " ".join(repr(value).split())  # one line: numpy writes the rows of an array on lines of their own
     return text if len(text) <= limit else text[:limit] + "..."
-
-
-_short = brief
 
 
 def finite(owner: str, name: str, value, unit: str):

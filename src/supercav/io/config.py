@@ -129,18 +129,20 @@ def _plain(where: str, key: str, value) -> float:
         return math.inf
 
 
-def _number(where: str, key: str, value, *, ranged: bool = True):
-    """A finite number (in the range of ``where``'s section and ``key``: :mod:`supercav.io.config_ranges`)."""
+def _number(where: str, key: str, value, *, ranged: bool = True, label: str | None = None):
+    """A finite number (in the range of ``where``'s section and ``key``: :mod:`supercav.io.config_ranges`); a
+    refusal names it ``label`` (default ``where.key``)."""
+    name = label or f"{where}.{key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{where}.{key} must be a number, got {_echo(value)}")
+        raise ValueError(f"{name} must be a number, got {_echo(value)}")
     try:
         v = float(value)
     except OverflowError:  # an integer beyond the range of a float
-        raise ValueError(f"{where}.{key} must be finite, got an integer of {len(str(value))} digits") from None
+        raise ValueError(f"{name} must be finite, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(v):
-        raise ValueError(f"{where}.{key} must be finite, got {_echo(value)}")
+        raise ValueError(f"{name} must be finite, got {_echo(value)}")
     if ranged:
-        check_range(where, _section(where), key, v)
+        check_range(where, _section(where), key, v, label=label)
     return value
 
 
@@ -262,9 +264,10 @@ def _components(table: dict) -> Components:
 
 
 def _floats(where: str, value, n=None, key: str = "entry") -> tuple:
+    """A list of finite numbers, each in the range of ``key``; an entry is named ``where[i]`` in a refusal."""
     if not isinstance(value, list) or (n is not None and len(value) != n):
-        raise ValueError(f"{where} must be a list of {n or 'some'} numbers, got {_echo(value)}")
-    return tuple(float(_number(where, key, v)) for v in value)
+        raise ValueError(f"{where} must be a list of {f'{n} ' if n else ''}numbers, got {_echo(value)}")
+    return tuple(float(_number(where, key, v, label=f"{where}[{i}]")) for i, v in enumerate(value))
 
 
 def _design(data: dict, base_dir) -> DesignSpec:
@@ -286,7 +289,7 @@ def _design(data: dict, base_dir) -> DesignSpec:
         g = d["gain"]
         if not isinstance(g, list) or not g or not all(isinstance(r, list) for r in g):
             raise ValueError("[design] gain must be a list of rows (one per input) [rad per state unit]")
-        kw["gain"] = tuple(_floats("[design] gain row", r, key="gain") for r in g)
+        kw["gain"] = tuple(_floats(f"[design] gain[{i}]", r, key="gain") for i, r in enumerate(g))
         if len({len(r) for r in kw["gain"]}) != 1:
             raise ValueError("[design] gain rows must have the same length (one entry per feedback state)")
         kw["controller"] = "gain"
@@ -338,9 +341,9 @@ def _analysis(data: dict) -> AnalysisSpec:
 def _actuator(where: str, table: dict) -> Actuator:
     _check_keys(where, table, _ACTUATOR_KEYS)
     kw = {}
-    for key in ("deflection_limit", "rate_limit"):
+    for key, rad, deg in (("deflection_limit", "rad", "deg"), ("rate_limit", "rad/s", "deg/s")):
         if key in table and f"{key}_deg" in table:
-            raise ValueError(f"{where}: give {key} [rad] or {key}_deg [deg], not both")
+            raise ValueError(f"{where}: give {key} [{rad}] or {key}_deg [{deg}], not both")
         if key in table:
             kw[key] = float(_number(where, key, table[key], ranged=False))
         if f"{key}_deg" in table:  # degrees (deg, deg/s) at the edge, radians inside
@@ -362,7 +365,11 @@ def _actuators(acts) -> tuple | None:
         sub = acts.get(name, {})
         if not isinstance(sub, dict):
             raise ValueError(f"[actuators.{name}] must be a table")
-        per.append(_actuator(f"[actuators.{name}]" if sub else "[actuators]", {**common, **sub}))
+        # a value of the surface's own table replaces the common one, in either unit (rate_limit_deg of
+        # [actuators.delta_f] replaces rate_limit of [actuators])
+        mine = {k.removesuffix("_deg") for k in sub}
+        base = {k: v for k, v in common.items() if k.removesuffix("_deg") not in mine}
+        per.append(_actuator(f"[actuators.{name}]" if sub else "[actuators]", {**base, **sub}))
     return tuple(per)
 
 

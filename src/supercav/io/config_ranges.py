@@ -105,9 +105,10 @@ RANGES = {
 }
 
 
-def check_range(where: str, section: str, key: str, value: float) -> float:
-    """``value`` if it lies in ``RANGES[section][key]`` (or that key has no range); a one-line ValueError else."""
+def check_range(where: str, section: str, key: str, value: float, label: str | None = None) -> float:
+    """``value`` if it lies in ``RANGES[section][key]`` (or that key has no range); a one-line ValueError else,
+    naming the value ``label`` (default ``where.key``)."""
     r = RANGES.get(section, {}).get(key)
     if r is not None and not r.holds(value):
-        raise ValueError(f"{where}.{key} must be {r.text()} ({r.why}), got {brief(value)}")
+        raise ValueError(f"{label or f'{where}.{key}'} must be {r.text()} ({r.why}), got {brief(value)}")
     return value

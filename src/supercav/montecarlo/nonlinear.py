@@ -110,14 +110,18 @@ class NonlinearSpec:
     event_tol: float = EVENT_TOL
 
     def __post_init__(self):
+        for name in ("t_end", "dt", "dt_growth", "dt_max_factor"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ValueError(f"nonlinear {name} must be a real number, got {brief(v)}")
         if not (math.isfinite(self.t_end) and self.t_end > 0):
-            raise ValueError(f"nonlinear t_end must be > 0 [s], got {brief(self.t_end)}")
+            raise ValueError(f"nonlinear t_end must be finite and > 0 [s], got {brief(self.t_end)}")
         if not (math.isfinite(self.dt) and 0 < self.dt <= self.t_end):
             raise ValueError(f"nonlinear dt must be in (0, t_end = {self.t_end:g}] [s], got {brief(self.dt)}")
         if not (math.isfinite(self.dt_growth) and self.dt_growth >= 1.0):
-            raise ValueError(f"nonlinear dt_growth must be >= 1, got {brief(self.dt_growth)}")
+            raise ValueError(f"nonlinear dt_growth must be finite and >= 1, got {brief(self.dt_growth)}")
         if not (math.isfinite(self.dt_max_factor) and self.dt_max_factor >= 1.0):
-            raise ValueError(f"nonlinear dt_max_factor must be >= 1, got {brief(self.dt_max_factor)}")
+            raise ValueError(f"nonlinear dt_max_factor must be finite and >= 1, got {brief(self.dt_max_factor)}")
         if int(self.hold_steps) != self.hold_steps or self.hold_steps < 0:
             raise ValueError(f"nonlinear hold_steps must be an integer >= 0, got {brief(self.hold_steps)}")
         if not (math.isfinite(self.event_tol) and 0 < self.event_tol < 0.5):

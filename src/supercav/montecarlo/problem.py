@@ -80,13 +80,13 @@ class MonteCarloSettings:
             if v is None and name == "nonlinear_dt":
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise ValueError(f"[montecarlo].{name} must be a number > 0 [s], got {brief(v)}")
+                raise ValueError(f"[montecarlo].{name} must be a finite number > 0 [s], got {brief(v)}")
             object.__setattr__(self, name, float(v))
         for name, meaning in (("nonlinear_dt_growth", "1 = equal steps"),
                               ("nonlinear_dt_max_factor", "largest step / nonlinear_dt")):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 1.0):
-                raise ValueError(f"[montecarlo].{name} must be a number >= 1 ({meaning}), got {brief(v)}")
+                raise ValueError(f"[montecarlo].{name} must be a finite number >= 1 ({meaning}), got {brief(v)}")
             object.__setattr__(self, name, float(v))
         v = self.nonlinear_hold_steps
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:

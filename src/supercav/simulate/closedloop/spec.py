@@ -139,6 +139,10 @@ def _per_run(owner: str, name: str, value, unit: str, meaning: str, *, allow_non
         return arr
     try:
         v = finite(owner, name, value, unit)
+        if isinstance(v, np.ndarray) and v.ndim == 0:
+            v = float(v)
+        elif isinstance(v, np.ndarray):  # a 2-D (or deeper) array: one value per run is a 1-D array
+            raise ValueError
     except ValueError:
         raise ValueError(f"{owner}.{name} must be a finite number > 0 [{unit}], an array (N,) of them"
                          f" or None ({meaning}), got {brief(value)}") from None
@@ -203,6 +207,11 @@ class Actuator:
             tc = _per_run("Actuator", "time_constant", tc, "s", "one lag > 0 per run", allow_none=False)
         else:
             tc = nonnegative("Actuator", "time_constant", tc, "s")
+            if isinstance(tc, np.ndarray) and tc.ndim == 0:
+                tc = float(tc)
+            elif isinstance(tc, np.ndarray):  # two or more dimensions: not one lag per run
+                raise ValueError(f"Actuator.time_constant must be a number >= 0 [s] or an array (N,) of lags > 0, "
+                                 f"one per run, got {brief(self.time_constant)}")
         object.__setattr__(self, "time_constant", tc)
 
     @property
