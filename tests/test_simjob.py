@@ -339,3 +339,28 @@ def test_scheduled_feedback_on_a_batch_interpolates_per_run():
     for i in range(2):
         one = simulate_closed_loop(model, x0[i], pol, spec, u_trim=tp.u)
         assert np.array_equal(one.x, r.x[i]) and np.array_equal(one.u_command, r.u_command[i])
+
+
+@pytest.mark.slow
+def test_a_run_that_left_its_model_says_so_on_the_run_line_and_in_the_report(tmp_path, capsys):
+    # the paper example with the default 0.5 m/s heave: its gain (37) commands about 9 rad of fin per m/s of w,
+    # 270 deg at t = 0, beyond the 45 deg of the C cos e sin e force law: the run goes on but is not physical
+    text = (ROOT / "examples" / "paper.toml").read_text().replace("initial_w = 0.02", "initial_w = 0.5")
+    cfg = tmp_path / "paper_big.toml"
+    cfg.write_text(text)
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    run_line = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("run: ")][0]
+    assert run_line.startswith("run: left its model at t = 0 s (not physical after that: see the warning)")
+    d = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert d["simulation"]["outcome"] == "left its model" and d["simulation"]["left_model_t_s"] == 0.0
+    assert d["run_check"]["peak_deflection_deg"]["delta_f"] > 200
+    assert "; left its model at t = 0 s (it ran to its end" in (tmp_path / "o" / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_shipped_paper_example_stays_in_its_model(tmp_path, capsys):
+    assert main(["simulate", str(ROOT / "examples" / "paper.toml"), "--out", str(tmp_path)]) == 0
+    d = json.loads((tmp_path / "results.json").read_text())
+    assert d["simulation"]["outcome"] == "completed" and d["simulation"]["left_model_t_s"] is None
+    # the fin's peak is about K22 w0 = 9.02 rad per m/s x 0.02 m/s = 10.3 deg, plus the transient of q
+    assert 10.0 < d["run_check"]["peak_deflection_deg"]["delta_f"] < 45.0

@@ -213,6 +213,7 @@ def _cmd_simulate(args) -> int:
 
     from supercav.io.config import load_config, load_schedule
     from supercav.io.report_simulate import write_simulation
+    from supercav.jobs.runcheck import run_outcome
     from supercav.jobs.simulate import SimulationWarning, run_simulation
     from supercav.jobs.spec import MAX_T_END_S
 
@@ -249,7 +250,11 @@ def _cmd_simulate(args) -> int:
     lc = job.limit_cycle
     print(f"controller {job.controller.name}: closed-loop poles "
           f"{', '.join(f'{complex(z):.4g}' for z in job.controller.poles)}")
-    print(f"run: {job.result.message}; step {job.step.dt:.3g} s ({job.step.reason}); "
+    left = None if job.check is None else job.check.left_model_t
+    what = run_outcome(job.result.stopped, left)
+    run_text = (f"left its model at t = {left:.4g} s (not physical after that: see the warning)"
+                if what == "left its model" else job.result.message)
+    print(f"run: {run_text}; step {job.step.dt:.3g} s ({job.step.reason}); "
           f"{len(job.result.events.get('switching', ()))} contact switchings")
     if job.check is not None:
         print("peak deflection: " + ", ".join(f"{k} {v:.4g} deg" for k, v in job.check.peak_deflection_deg.items())

@@ -12,7 +12,7 @@ from supercav.hydro.cavity import BenchmarkCavity, vapour_cavitation_number
 from supercav.io.files import atomic_write_text
 from supercav.io.plotting import plot_side_view, plot_time_histories
 from supercav.io.report import _c, _g, _matrix, jsonable
-from supercav.jobs.runcheck import STATE_UNITS, divergence
+from supercav.jobs.runcheck import STATE_UNITS, divergence, run_outcome
 
 __all__ = ["simulation_results", "simulation_markdown", "write_simulation", "snapshot_times"]
 
@@ -93,6 +93,8 @@ def simulation_results(job) -> dict:
                        "control_period_s": job.settings.control_period,
                        "initial_offset": job.settings.initial_offsets,
                        "completed": not r.stopped, "message": r.message, "n_steps": r.info["n_steps"],
+                       "outcome": run_outcome(r.stopped, None if job.check is None else job.check.left_model_t),
+                       "left_model_t_s": None if job.check is None else job.check.left_model_t,
                        "divergence": _divergence_block(r, tp.model.bounds()),
                        "contact_events": len(r.events.get("switching", ())), "saturation": sat,
                        "peak_deviation_from_trim": peak, "final_state": r.x[-1],
@@ -169,6 +171,9 @@ def _step_check_block(c) -> dict | None:
 
 def _outcome(sim) -> str:
     d = sim["divergence"]
+    if d is None and sim["outcome"] == "left its model":
+        return (f"left its model at t = {sim['left_model_t_s']:.5g} s (it ran to its end, but nothing after that "
+                "time is physical: the warnings below say why)")
     if d is None:
         return "completed"
     if d["state"] is None:

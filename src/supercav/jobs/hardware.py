@@ -22,7 +22,7 @@ from supercav.control import loop_margins
 from supercav.control.analysis import sampled_period_limit
 from supercav.eom import PitchModel
 from supercav.linearization import linearize
-from supercav.jobs.runcheck import RunCheck, check_run, divergence
+from supercav.jobs.runcheck import RunCheck, check_run, divergence, run_outcome
 from supercav.jobs.simulate import StepCheck, compare_runs
 from supercav.simulate.closedloop import (Actuator, SimulationSpec, default_step, linear_state_feedback,
                                           simulate_closed_loop)
@@ -90,16 +90,10 @@ class HardwareCase:
         div = divergence(r, self.bounds) if self.bounds is not None and r.stopped else None
         rc = self.run_check
         left = None if rc is None else rc.left_model_t
-        if r.stopped:
-            verdict = "diverged"
-        elif left is not None:
-            verdict = "left its model"
-        elif np.max(dw[last]) < 0.1 * disturbance:
-            verdict = "settled"
-        elif np.max(dw[last]) > disturbance:
-            verdict = "departing"
-        else:
-            verdict = "not settled"
+        verdict = run_outcome(r.stopped, left)
+        if verdict == "completed":  # a completed run within its model: what its heave did
+            verdict = ("settled" if np.max(dw[last]) < 0.1 * disturbance else
+                       "departing" if np.max(dw[last]) > disturbance else "not settled")
         measured = not r.stopped
         return {"verdict": verdict, "message": r.message, "t_end_s": float(r.t[-1]),
                 "divergence": None if div is None else {"t_s": div[0], "state": div[1] or None,

@@ -91,6 +91,16 @@ def divergence(result, bounds):
     return min(hits)
 
 
+def run_outcome(stopped: bool, left_model_t: float | None) -> str:
+    """The outcome of a closed-loop run in the one vocabulary of every command and report: ``"diverged"`` (a
+    state passed its bound and the run was stopped), ``"left its model"`` (it ran to its end, but from
+    ``left_model_t`` on a deflection, the hull or the planing force was beyond what the model covers: nothing
+    after that time is physical) or ``"completed"``."""
+    if stopped:
+        return "diverged"
+    return "left its model" if left_model_t is not None else "completed"
+
+
 @dataclass(frozen=True)
 class RunCheck:
     """What a run did beyond the range of its model.
