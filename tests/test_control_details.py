@@ -198,3 +198,21 @@ def test_take_keeps_the_per_run_references():
     want = np.array([[0.5 - 5.0, 0.6 - 11.0], [0.1 + 1.0, 0.2 + 1.0]])
     np.testing.assert_allclose(sub(0.0, x), want, rtol=0, atol=1e-15)  # sums of a few exact terms: rounding
     np.testing.assert_allclose(np.asarray(sub.speed), [120.0, 100.0], rtol=0, atol=0)  # copied, exact
+
+
+# -- placement: the rank of a 2 x 2 input matrix ----------------------------------------------------------
+
+def test_rank_of_a_singular_two_by_two_input_matrix_is_one():
+    # B = [[1, 2], [2, 4]]: the second column is twice the first, so rank(B) = 1 by hand (det = 1*4 - 2*2 = 0
+    # exactly in floating point, singular values sqrt(25) = 5 and 0); (A, B) is controllable ([1, 2] and
+    # A [1, 2] = [2, 0] are independent).  The refusal of method='normal' names that rank, and the default
+    # method says the gain is unique (rank 1 with 2 states: m = 1 effective input).
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[1.0, 2.0], [2.0, 4.0]])
+    with pytest.raises(ValueError) as err:
+        place(A, B, [-1.0, -2.0], method="normal")
+    assert str(err.value) == "method='normal' needs rank(B) = n = 2, got rank 1"
+    pl = place(A, B, [-1.0, -2.0])
+    assert pl.note.startswith("rank(B) = 1: the gain is unique")
+    closed = np.sort(np.linalg.eigvals(A - B @ pl.K).real)
+    np.testing.assert_allclose(closed, [-2.0, -1.0], rtol=0, atol=1e-12)   # 2 x 2 eigenvalues: rounding only

@@ -213,7 +213,7 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
             det = Js[..., 0, 0] * Js[..., 1, 1] - Js[..., 0, 1] * Js[..., 1, 0]
             fro2 = np.sum(Js**2, axis=(-2, -1))
             singular = active & (~np.isfinite(det) | (np.abs(det) * 1e12 < fro2))  # kappa_2 > ~1e12
-            _fail(singular, lambda i: (
+            _fail(singular, lambda i, p=p: (  # p bound now: a collected reason is read after the loop
                 f"no trim exists: {' and '.join(free)} have no authority over the force and moment"
                 f" at {dict(zip(free, np.round(_row(p, i), 6).tolist()))} (singular Jacobian)"), active)
             dt = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
@@ -224,7 +224,7 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
             p = np.where(active[..., None], p_new, p)
             _, u_now = unpack(p)
             big = active & np.any(np.abs(u_now) > MAX_TRIM_DEFLECTION, axis=-1)
-            _fail(big, lambda i: (
+            _fail(big, lambda i, u_now=u_now: (
                 f"no trim within +-45 deg of deflection: the iteration reached delta = "
                 f"{np.degrees(_row(u_now, i)).round(2).tolist()} deg; the surfaces cannot carry the weight"
                 f" {_at(weight, i):.4g} N at {_at(model.op.speed, i):g} m/s"), active)
@@ -235,7 +235,7 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
             J = np.where(active[..., None, None], J_new, J)
         else:
             done = np.all(np.abs(res) <= tol * scale, axis=-1)
-            _fail(active & ~done, lambda i: (
+            _fail(active & ~done, lambda i, res=res: (
                 f"trim did not converge in {max_iter} iterations (residual {_row(res, i).tolist()} N, N m)"), active)
     failed = ~np.all(np.abs(res) <= tol * scale, axis=-1) | ~np.all(np.isfinite(p), axis=-1)
     if N is not None:
