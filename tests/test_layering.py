@@ -18,7 +18,7 @@ PKG = SRC / "supercav"
 
 #: Layers, lowest first: a module may import its own layer and those below it only.
 LAYERS = [
-    ("supercav._validate", "supercav._atomic", "supercav._progress"),
+    ("supercav._validate", "supercav._atomic", "supercav._progress", "supercav._lazy", "supercav.limits"),
     ("supercav.hydro", "supercav.vehicle"),
     ("supercav.eom", "supercav.jacobian"),
     ("supercav.trimming", "supercav.linearization"),
@@ -30,8 +30,9 @@ LAYERS = [
     ("supercav.io",),
     ("supercav", "supercav.__main__"),
 ]
-#: Modules whose function-level imports of the package are allowed (start-up time of the command line).
-LAZY_OK = ("supercav.io.cli",)
+#: Modules whose function-level imports of the package are allowed (start-up time of the command line): exactly
+#: the two modules of the command line.
+LAZY_OK = ("supercav.io.cli", "supercav.io.cli_montecarlo")
 
 
 def _modules():
@@ -120,8 +121,54 @@ def test_no_import_cycle_lazy_imports_included():
 
 def test_no_function_level_imports_of_the_package_outside_the_cli():
     lazy = [f"{m} -> {t}" for m, edges in GRAPH.items() for t, is_lazy in edges
-            if is_lazy and not m.startswith(LAZY_OK)]
+            if is_lazy and m not in LAZY_OK]
     assert not lazy, "function-level imports: " + "; ".join(sorted(lazy))
+
+
+def _private_names(tree) -> set:
+    """The private names (one leading underscore) a module defines: functions, classes, module globals and
+    attributes it assigns (``self._x = ...``)."""
+    names = set()
+    for n in ast.walk(tree):
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(n.name)
+        elif isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store):
+            names.add(n.attr)
+        elif isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            names.add(n.id)
+    return {x for x in names if x.startswith("_") and not x.startswith("__")}
+
+
+def _package(mod: str) -> str:
+    """The unit that owns ``mod``'s privates: its subpackage (``supercav.control.placement``), or the module
+    itself for a module at the top of the package (``supercav.eom``, ``supercav.jacobian``)."""
+    pkg = mod if MODULES[mod].name == "__init__.py" else mod.rpartition(".")[0]
+    return mod if pkg == "supercav" else pkg
+
+
+TREES = {m: ast.parse(p.read_text(encoding="utf-8")) for m, p in MODULES.items()}
+PRIVATE = {m: _private_names(t) for m, t in TREES.items()}
+
+
+def test_no_private_name_of_another_package_is_used():
+    # a private name is the defining package's business: another package (the Jacobian, the trim, the plots
+    # calling PitchModel privates) uses the public API; modules of one package may share their privates
+    bad = []
+    for m, tree in TREES.items():
+        for n in ast.walk(tree):
+            if isinstance(n, ast.ImportFrom) and n.module and n.module.startswith("supercav") and not n.level:
+                src = _resolve(n.module)
+                for a in n.names:
+                    if a.name.startswith("_") and not a.name.startswith("__") and src and \
+                            _package(src) != _package(m):
+                        bad.append(f"{m}: from {n.module} import {a.name}")
+            elif isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Load) and n.attr.startswith("_") \
+                    and not n.attr.startswith("__") and n.attr not in PRIVATE[m] \
+                    and not (isinstance(n.value, ast.Name) and n.value.id in ("self", "cls")):
+                owners = [o for o, names in PRIVATE.items() if n.attr in names and _package(o) != _package(m)]
+                if owners and not any(_package(o) == _package(m) for o, names in PRIVATE.items() if n.attr in names):
+                    bad.append(f"{m}: {ast.unparse(n)} (defined in {', '.join(sorted(owners))})")
+    assert not bad, "private names used across packages: " + "; ".join(sorted(set(bad)))
 
 
 def test_files_stay_small():

@@ -233,10 +233,14 @@ def test_ramp_verdict_has_a_tolerance_and_names_the_pole():
 
 
 def test_ramp_outside_the_force_model_is_not_stable():
-    # the paper's [design] poles with its 0.5 m/s heave offset command the fins past 300 deg
+    # the paper's [design] poles with a 0.5 m/s heave offset command the fins past 300 deg (the shipped example
+    # starts from 0.02 m/s, which stays inside the force model)
+    import dataclasses
+
     from supercav.jobs.schedule import run_schedule
 
     cfg = load_config(EXAMPLES / "paper.toml")
+    cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, initial=(("w", 0.5),)))
     job = run_schedule(cfg, [118.0, 130.0], [0.02], ramp=(119.0, 121.0, 0.01), segments=2)
     r = job.ramp.data
     assert not r["deflections_in_model"] and not r["stable"] and "outside the model" in r["verdict"]

@@ -40,7 +40,22 @@ EXAMPLES = {"paper": ROOT / "examples" / "paper.toml", "dk2003": ROOT / "example
 SHORT_T_END = {"paper": 0.06, "dk2003": 0.4}
 
 
+#: The heave gust of these checks on the paper vehicle [m/s]: 0.5 m/s, with which the paper's gains command the
+#: fins far past the 45 deg of the force model (the shipped example starts from 0.02 m/s, inside it).
+PAPER_GUST = (("w", 0.5),)
+
+
+def _paper_gust_file(tmp_path) -> Path:
+    """examples/paper.toml with the 0.5 m/s gust of :data:`PAPER_GUST`."""
+    (tmp_path / "cfg").mkdir(exist_ok=True)
+    p = tmp_path / "cfg" / "paper.toml"
+    p.write_text(EXAMPLES["paper"].read_text().replace("initial_w = 0.02", "initial_w = 0.5"))
+    return p
+
+
 def _job(example, controller, *, t_end=None, actuators="config", check_step=False, **settings):
+    if example == "paper":
+        settings.setdefault("initial", PAPER_GUST)
     cfg = load_config(EXAMPLES[example])
     design = cfg.design
     if controller == "gain" and design.gain is None:  # the paper's own gain (37) on (w, q)
@@ -121,8 +136,8 @@ def test_paper_example_runs_in_a_short_window():
 
 
 def test_simulate_report_states_the_step_and_why(tmp_path, capsys):
-    assert main(["simulate", str(EXAMPLES["paper"]), "--controller", "none", "--check-step", "--t-end", "0.06",
-                 "--out", str(tmp_path)]) == 0
+    assert main(["simulate", str(_paper_gust_file(tmp_path)), "--controller", "none", "--check-step",
+                 "--t-end", "0.06", "--out", str(tmp_path)]) == 0
     d = json.loads((tmp_path / "results.json").read_text())
     sim = d["simulation"]
     assert sim["dt_s"] > 0 and sim["dt_reason"] in ("t_end / 100", "|lambda| dt = 0.25 on the fastest closed-loop "
@@ -144,7 +159,7 @@ def test_one_deflection_bound_for_trim_and_runs():
 
 
 def test_paper_place_deflection_beyond_the_force_model_warns(tmp_path, capsys):
-    cfg = load_config(EXAMPLES["paper"])
+    cfg = load_config(_paper_gust_file(tmp_path))
     assert cfg.actuators is None  # the paper example's actuators are ideal, and say so
     with pytest.warns(SimulationWarning, match="delta_f reached .* deg .*outside the range of the surface force"):
         job = run_simulation(cfg.vehicle, cfg.op, dataclasses.replace(cfg.design, controller="place"),
@@ -153,14 +168,14 @@ def test_paper_place_deflection_beyond_the_force_model_warns(tmp_path, capsys):
     assert pk["delta_f"] > 200.0  # the gain of these poles on a 0.5 m/s gust: about 275 deg
     assert pk["delta_f"] == pytest.approx(np.degrees(np.max(np.abs(job.result.u[:, 1]))), rel=1e-12)
     assert job.check.deflection_beyond_t["delta_f"] == pytest.approx(0.0, abs=1e-12)
-    assert main(["simulate", str(EXAMPLES["paper"]), "--controller", "place", "--t-end", "0.01",
-                 "--out", str(tmp_path)]) == 0
+    assert main(["simulate", str(_paper_gust_file(tmp_path)), "--controller", "place", "--t-end", "0.01",
+                 "--out", str(tmp_path / "o")]) == 0
     out, err = capsys.readouterr()
     assert "peak deflection: delta_c" in out and "actuators ideal" in out
     assert "supercav: warning: delta_f reached" in err
-    d = json.loads((tmp_path / "results.json").read_text())
+    d = json.loads((tmp_path / "o" / "results.json").read_text())
     assert d["actuators"]["ideal"] is True and d["run_check"]["deflection_range_deg"] == 45.0
-    report = (tmp_path / "report.md").read_text()
+    report = (tmp_path / "o" / "report.md").read_text()
     assert "Actuators: ideal" in report and "Peak deflections: delta_c" in report and "### Warnings" in report
 
 

@@ -22,16 +22,21 @@ Examples
 (('u', 'w', 'q', 'theta', 'z'), ('delta_c', 'delta_f'))
 """
 
-from supercav.vehicle import Body, Cavitator, Fins, MassProperties, OperatingPoint, Vehicle, Water, preset
-from supercav.eom import PitchModel
-from supercav.trimming import TrimError, TrimPoint, trim
-from supercav.linearization import LinearModel, linearize
-from supercav.control import Placement, controllability, place
+from supercav._lazy import lazy_names
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Body", "Cavitator", "Fins", "MassProperties", "OperatingPoint", "Vehicle", "Water", "preset",
-    "PitchModel", "TrimError", "TrimPoint", "trim", "LinearModel", "linearize", "Placement",
-    "controllability", "place",
-]
+#: The public names of the package and the module that defines each: imported on first use, so that
+#: ``import supercav.io.cli`` (every command's start, ``supercav --version``) does not import scipy.
+_LAZY = {
+    **dict.fromkeys(("Body", "Cavitator", "Fins", "MassProperties", "OperatingPoint", "Vehicle", "Water", "preset"),
+                    "supercav.vehicle"),
+    "PitchModel": "supercav.eom",
+    **dict.fromkeys(("TrimError", "TrimPoint", "trim"), "supercav.trimming"),
+    **dict.fromkeys(("LinearModel", "linearize"), "supercav.linearization"),
+    **dict.fromkeys(("Placement", "controllability", "place"), "supercav.control"),
+}
+
+__all__ = list(_LAZY)
+
+__getattr__, __dir__ = lazy_names("supercav", _LAZY, globals())

@@ -282,7 +282,9 @@ class PitchModel:
         object.__setattr__(new, "thrust", finite("PitchModel", "thrust", thrust, "N"))
         return new
 
-    def _unpack(self, x):
+    def unpack(self, x):
+        """The named states ``(u, w, q, theta, z)`` of a state vector (or array (N, n)); ``u`` is ``u_0`` at
+        constant speed. The inverse of :meth:`pack`."""
         if self.dynamic_speed:
             return x[..., 0], x[..., 1], x[..., 2], x[..., 3], x[..., 4]
         return self.op.speed, x[..., 2], x[..., 3], x[..., 1], x[..., 0]
@@ -353,8 +355,8 @@ class PitchModel:
 
     def _delayed_offset(self, x, x_delayed):
         """Offset of the transom now from the cavitator's depth a delay earlier [m] (cavity memory)."""
-        _, _, _, theta, z = self._unpack(x)
-        _, _, _, theta_d, z_d = self._unpack(x_delayed)
+        _, _, _, theta, z = self.unpack(x)
+        _, _, _, theta_d, z_d = self.unpack(x_delayed)
         return self._depth_of(self.x_t, z, theta) - self._depth_of(self.x_c, z_d, theta_d)
 
     @property
@@ -377,15 +379,17 @@ class PitchModel:
             x_delayed = finite_array("delayed state", x_delayed)
         return x, u, x_delayed
 
-    def evaluate(self, x, u, x_delayed=None) -> Evaluation:
-        """State derivative and forces at state ``x`` and input ``u`` (see the module docstring)."""
-        x, u, x_delayed = self._check(x, u, x_delayed)
-        return self._evaluate(x, u, x_delayed)
+    def evaluate(self, x, u, x_delayed=None, *, partials: bool = True, check: bool = True) -> Evaluation:
+        """State derivative and forces at state ``x`` and input ``u`` (see the module docstring).
 
-    def _evaluate(self, x, u, x_delayed=None, partials: bool = True) -> Evaluation:
+        ``partials=False`` leaves out the partial derivatives of the planing force (the trim's residual needs the
+        force only); ``check=False`` skips the checks of the shapes and values of ``x`` and ``u``, for the
+        package's own solvers that pass arrays they built (the Jacobian, the trim iteration)."""
+        if check:
+            x, u, x_delayed = self._check(x, u, x_delayed)
         v = self.vehicle
         g, m, iy = v.water.gravity, v.mass.mass, v.mass.pitch_inertia
-        ub, w, q, theta, z = self._unpack(x)
+        ub, w, q, theta, z = self.unpack(x)
         w_cg = w + q * self.x_ref
         cav, fin, w_c = self._surfaces(ub, w_cg, q, u, True)
         d = self._offset(ub, w_c, x, x_delayed)
@@ -399,7 +403,7 @@ class PitchModel:
 
     def _rates(self, x, u, x_delayed=None):
         v = self.vehicle
-        ub, w, q, theta, z = self._unpack(x)
+        ub, w, q, theta, z = self.unpack(x)
         w_cg = w + q * self.x_ref
         cav, fin, w_c = self._surfaces(ub, w_cg, q, u, False)
         fz_p = self._planing(self._offset(ub, w_c, x, x_delayed), ub, False).fz if self.planing else 0.0
@@ -441,7 +445,7 @@ class PitchModel:
             return -1.0 if x.ndim == 1 else -np.ones(x.shape[:-1])
         if self._one_row(x):
             return np.array([self.switching(x[0])])
-        ub, w, q, theta, z = self._unpack(x)
+        ub, w, q, theta, z = self.unpack(x)
         w_c = w + q * self.x_ref - q * self.x_c
         return as_value(self._immersion(self.vehicle.transom_distance * w_c / ub))
 
@@ -466,9 +470,9 @@ class PitchModel:
                              np.asarray(x_delayed, dtype=float))
 
     def _outputs(self, x, u, x_delayed=None) -> dict:
-        """The outputs from the forces without their partials (the arithmetic of :meth:`_evaluate`)."""
+        """The outputs from the forces without their partials (the arithmetic of :meth:`evaluate`)."""
         v = self.vehicle
-        ub, w, q, theta, z = self._unpack(x)
+        ub, w, q, theta, z = self.unpack(x)
         cav, fin, w_c = self._surfaces(ub, w + q * self.x_ref, q, u, False)
         d = self._offset(ub, w_c, x, x_delayed)
         pl = self._planing(d, ub, False)

@@ -30,8 +30,8 @@ def force_partials(model, x, u):
     kinematics ``w_l = w_cg - q x_i`` of eq. (27): ``dw_l/dw_cg = 1``, ``dw_l/dq = -x_i``; the
     planing offset ``d = L_t w_c / u_b``.
     """
-    ev = model._evaluate(x, u)
-    ub, w, q, theta, z = model._unpack(x)
+    ev = model.evaluate(x, u, check=False)
+    ub, w, q, theta, z = model.unpack(x)
     w_cg = w + q * model.x_ref
     c, f, p = ev.cavitator, ev.fins, ev.planing
     lt = model.vehicle.transom_distance
@@ -62,7 +62,7 @@ def jacobian(model, x, u) -> tuple[np.ndarray, np.ndarray]:
     v = model.vehicle
     g, m, iy = v.water.gravity, v.mass.mass, v.mass.pitch_inertia
     ev, Fz, M, Fx = force_partials(model, x, u)
-    ub, w, q, theta, z = model._unpack(x)
+    ub, w, q, theta, z = model.unpack(x)
     w_cg = w + q * model.x_ref
     lead = np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1], np.shape(ub), np.shape(Fz[0]))
     if model.small_angle:

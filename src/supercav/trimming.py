@@ -241,13 +241,13 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
     if N is not None:
         p = np.where(failed[:, None], np.nan, p)
     x, u = unpack(p)
-    ev = model._evaluate(x, u, partials=False)
+    ev = model.evaluate(x, u, partials=False, check=False)
     tmodel = model
     if model.dynamic_speed:
         theta = x[..., ith]
         # the thrust balances the axial force and the weight's axial component (the udot of rigid_body_rates)
         tmodel = model.with_thrust(as_value(-ev.fx + m * gravity_components(g, theta, model.small_angle)[0]))
-        ev = tmodel._evaluate(x, u, partials=False)
+        ev = tmodel.evaluate(x, u, partials=False, check=False)
     theta = x[..., ith]
     gz = gravity_components(g, theta, model.small_angle)[1]
     residual_out = np.stack(np.broadcast_arrays(ev.fz + m * gz, ev.moment), axis=-1)

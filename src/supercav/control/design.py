@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from supercav._validate import brief
+from supercav.control.names import CONTROLLERS
 from supercav.control.core import BRYSON_INPUT_SCALE, BRYSON_STATE_SCALE, bryson_weights, loop_margins, lqr, place
 from supercav.control.schedule import GainSchedule, ScheduledStateFeedback, schedule_from_data
 from supercav.simulate.closedloop import constant_policy, linear_state_feedback
@@ -25,7 +26,6 @@ from supercav.simulate.closedloop import constant_policy, linear_state_feedback
 __all__ = ["CONTROLLERS", "DesignSpec", "Controller", "design_controller", "controller_from_data",
            "default_feedback_states", "bryson_weights", "BRYSON_STATE_SCALE", "BRYSON_INPUT_SCALE"]
 
-CONTROLLERS = ("place", "lqr", "gain", "none", "schedule")
 
 def _floats(name, value) -> tuple | None:
     if value is None:

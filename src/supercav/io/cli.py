@@ -21,6 +21,7 @@ import numpy as np
 
 from supercav._progress import Progress
 from supercav._validate import brief
+from supercav.limits import MAX_T_END_S, T_END_REASON
 from supercav.io.cli_exit import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED,
                                   MAX_ERROR_LINE, run_command, say as _say, sigterm_as_interrupt)
 from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, check_output_file, out_folder
@@ -110,12 +111,22 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _config_readable(path) -> None:
+    """Refuse a configuration file that cannot be read before the model is imported (a second of start-up)."""
+    from supercav.io.files import read_text
+
+    read_text(path, "configuration")
+
+
 def _cmd_analyze(args) -> int:
+    _config_readable(args.config)
+    out = out_folder(args.out, "analyze", args.config)
+    OutputFolder(out, "analyze", args.config, force=args.force).check()
+
     from supercav.io.config import load_config
     from supercav.io.report import write_analysis
     from supercav.jobs.analyze import analyze
 
-    out = out_folder(args.out, "analyze", args.config)
     with OutputFolder(out, "analyze", args.config, force=args.force) as folder:
         cfg = load_config(args.config)
         with _progress("analyze") as bar:
@@ -133,11 +144,11 @@ def _cmd_analyze(args) -> int:
 
 
 def _parse_matrix(text: str, name: str):
-    from supercav.jobs.identify import PrintedMatrix
-
     rows = [r.split(",") for r in text.split(";")]
     if len(rows) != 2 or any(len(r) != 2 for r in rows):
         raise ValueError(f"--{name} must be 2x2 as 'a11,a12;a21,a22', got {brief(text)}")
+    from supercav.jobs.identify import PrintedMatrix
+
     m = PrintedMatrix([[s.strip() for s in r] for r in rows])
     if np.any(np.abs(m.values) > MAX_PRINTED_ENTRY):
         raise ValueError(f"--{name} entries must lie in [-{MAX_PRINTED_ENTRY:g}, {MAX_PRINTED_ENTRY:g}] (the entries "
@@ -148,15 +159,20 @@ def _parse_matrix(text: str, name: str):
 def _cmd_identify(args) -> int:
     import json
 
+    A = _parse_matrix(args.A, "A") if args.A else None
+    B = _parse_matrix(args.B, "B") if args.B else None
+    if args.json is not None:
+        check_output_file(args.json, force=args.force, flag="--json", kind_key="cavitator_reading")
+    if args.config:
+        _config_readable(args.config)
+
     from supercav.io.files import atomic_write_text
     from supercav.io.report import jsonable
     from supercav.jobs.identify import PAPER_A, PAPER_B, POINT_DESCRIPTIONS, identify
     from supercav.vehicle import preset
 
-    A = _parse_matrix(args.A, "A") if args.A else PAPER_A
-    B = _parse_matrix(args.B, "B") if args.B else PAPER_B
-    if args.json is not None:
-        check_output_file(args.json, force=args.force, flag="--json", kind_key="cavitator_reading")
+    A = PAPER_A if A is None else A
+    B = PAPER_B if B is None else B
     if args.config:
         from supercav.io.config import load_config
 
@@ -211,16 +227,17 @@ def _cmd_simulate(args) -> int:
     import dataclasses
     import warnings
 
+    check_flag("--t-end", args.t_end, 0.0, MAX_T_END_S, "s", T_END_REASON)
+    _config_readable(args.config)
+    out = out_folder(args.out, "simulate", args.config)
+    options = {"controller": args.controller, "t_end": args.t_end, "schedule": args.schedule,
+               "check_step": args.check_step}
+    OutputFolder(out, "simulate", args.config, options, force=args.force).check()
+
     from supercav.io.config import load_config, load_schedule
     from supercav.io.report_simulate import write_simulation
     from supercav.jobs.runcheck import run_outcome
     from supercav.jobs.simulate import SimulationWarning, run_simulation
-    from supercav.jobs.spec import MAX_T_END_S
-
-    check_flag("--t-end", args.t_end, 0.0, MAX_T_END_S, "s", "an hour of vehicle time at most")
-    out = out_folder(args.out, "simulate", args.config)
-    options = {"controller": args.controller, "t_end": args.t_end, "schedule": args.schedule,
-               "check_step": args.check_step}
     with OutputFolder(out, "simulate", args.config, options, force=args.force) as folder:
         cfg = load_config(args.config)
         design, settings = cfg.design, cfg.simulation
@@ -308,7 +325,7 @@ _FORMATTER = argparse.RawDescriptionHelpFormatter
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from supercav.control.design import CONTROLLERS
+    from supercav.control.names import CONTROLLERS
     from supercav.io.cli_montecarlo import add_montecarlo_parser, add_schedule_parser
 
     p = _Parser(prog="supercav", allow_abbrev=False, formatter_class=_FORMATTER,
@@ -349,7 +366,8 @@ def build_parser() -> argparse.ArgumentParser:
                               "results.json, time_histories.png, side_view.png")
     s.add_argument("config", metavar="CONFIG.toml", help="TOML configuration (see examples/dk2003.toml)")
     s.add_argument("--controller", choices=CONTROLLERS, help="override [simulation] controller")
-    s.add_argument("--t-end", type=float, dest="t_end", metavar="S", help="simulated time [s], > 0 and <= 3600")
+    s.add_argument("--t-end", type=float, dest="t_end", metavar="S",
+                   help=f"simulated time [s], > 0 and <= {MAX_T_END_S:g}")
     s.add_argument("--schedule", default=None, metavar="FILE",
                    help="a gain schedule file of supercav schedule (sets --controller schedule)")
     s.add_argument("--check-step", action="store_true", dest="check_step",

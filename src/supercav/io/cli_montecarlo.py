@@ -21,11 +21,8 @@ from pathlib import Path
 from supercav._atomic import output_set
 from supercav._progress import Progress
 from supercav._validate import brief
-from supercav.io.config import load_config, load_controller_data, load_schedule
+from supercav.limits import MAX_CHUNK_SIZE, MAX_SAMPLES, MAX_SPEED_M_S, MAX_T_END_S, MAX_WORKERS, SPEED_REASON
 from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, out_folder
-from supercav.jobs.montecarlo import nominal_controller, problem_from_config
-from supercav.montecarlo.chunks import STAGING
-from supercav.uncertainty import is_actuator_path
 
 import numpy as np
 
@@ -40,7 +37,7 @@ def _say(msg: str) -> None:
 #: Most points of a grid of ``schedule`` (a design at each).
 MAX_GRID_POINTS = 1000
 #: Upper bounds of the grids of ``schedule``: (bound, unit, reason).
-_GRID_BOUNDS = {"speed": (1500.0, "m/s", "the model is incompressible: below the speed of sound in water"),
+_GRID_BOUNDS = {"speed": (MAX_SPEED_M_S, "m/s", SPEED_REASON),
                 "sigma": (1.0, "-", "a supercavity needs a small cavitation number")}
 
 
@@ -85,9 +82,10 @@ def parse_ramp(text: str) -> tuple[float, float, float]:
         a, b, t = (float(v) for v in parts)
     except ValueError:
         raise ValueError(f"--ramp must be A:B:T (speed from A to B m/s over T s), got {brief(text)}") from None
-    if not all(np.isfinite([a, b, t])) or min(a, b, t) <= 0 or a == b or max(a, b) > 1500 or t > 3600:
-        raise ValueError(f"--ramp needs speeds 0 < A, B <= 1500 [m/s] (below the speed of sound in water), A != B, "
-                         f"and a duration 0 < T <= 3600 [s], got {brief(text)}")
+    if not all(np.isfinite([a, b, t])) or min(a, b, t) <= 0 or a == b or max(a, b) > MAX_SPEED_M_S or \
+            t > MAX_T_END_S:
+        raise ValueError(f"--ramp needs speeds 0 < A, B <= {MAX_SPEED_M_S:g} [m/s] (below the speed of sound in "
+                         f"water), A != B, and a duration 0 < T <= {MAX_T_END_S:g} [s], got {brief(text)}")
     return a, b, t
 
 
@@ -97,6 +95,9 @@ def load_problem(path, controller: str | None = None, nonlinear: bool = False):
     ``controller``: ``"place"``, ``"lqr"``, the path of a gain or gain schedule file, or None (the
     configuration's design).
     """
+    from supercav.io.config import load_config, load_controller_data, load_schedule
+    from supercav.jobs.montecarlo import nominal_controller, problem_from_config
+
     cfg = load_config(path)
     schedule = load_schedule(cfg.design.schedule) if cfg.design.controller == "schedule" else None
     if controller is not None and controller not in ("place", "lqr") and not Path(controller).exists() \
@@ -179,17 +180,17 @@ def _previous_run(out: Path):
 
 def cmd_montecarlo(args) -> int:
     """Run the subcommand; returns the exit code."""
-    from supercav.io.tables import write_outputs
-    from supercav.montecarlo.runner import MAX_CHUNK_SIZE, MAX_SAMPLES, run_montecarlo
-
     # --n above MAX_SAMPLES: refused by the runner, with the estimate of the run (it needs the problem's columns)
-    for flag, v, hi in (("--n", args.n, MAX_SAMPLES), ("--workers", args.workers, 1024),
+    for flag, v, hi in (("--n", args.n, MAX_SAMPLES), ("--workers", args.workers, MAX_WORKERS),
                         ("--chunk-size", args.chunk_size, MAX_CHUNK_SIZE)):
         if v is not None and not 1 <= v <= (math.inf if flag == "--n" else hi):
             raise ValueError(f"{flag} must be an integer in [1, {hi:.0e}], got {brief(v)}" if hi > 1e6 else
                              f"{flag} must be an integer in [1, {hi}], got {brief(v)}")
     if args.seed is None or args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {brief(args.seed)}")
+    from supercav.io.files import read_text
+
+    read_text(args.config, "configuration")  # before the model is imported (a second of start-up)
     force = getattr(args, "force", False)
     if force and args.resume:
         raise ValueError("--resume and --force contradict each other: --resume completes the run in --out, "
@@ -199,6 +200,8 @@ def cmd_montecarlo(args) -> int:
     # A run started with --force beside another run's results writes its chunks to a staging folder and replaces
     # the other run only when it has finished: resuming it completes what --force began (the runner checks that
     # the staged chunks are this run's), so the other run's results do not block --resume.
+    from supercav.montecarlo.chunks import STAGING
+
     staged = args.resume and (out / STAGING).is_dir() and not (out / STAGING).is_symlink()
     # the chunks of an interrupted run are judged below (--resume completes them), not as another run's files
     folder = OutputFolder(out, "montecarlo", args.config, options, force=force or staged,
@@ -208,12 +211,16 @@ def cmd_montecarlo(args) -> int:
     if prev is not None:
         raise ValueError(f"--out {str(out)!r} holds a Monte Carlo run ({prev}); use --resume to complete it, "
                          "--force to replace it, or another --out")
+    from supercav.io.tables import write_outputs
+    from supercav.montecarlo.runner import run_montecarlo
+
     with folder:
         return _montecarlo(args, out, folder, write_outputs, run_montecarlo)
 
 
 def _montecarlo(args, out, folder, write_outputs, run_montecarlo) -> int:
     from supercav.montecarlo.runner import RunInterrupted, promote
+    from supercav.uncertainty import is_actuator_path
 
     t0 = time.perf_counter()
     cfg, problem = load_problem(args.config, controller=args.controller, nonlinear=args.nonlinear)
@@ -284,7 +291,7 @@ def add_schedule_parser(subparsers, **kw):
                                      "schedule.toml (the gain schedule, for simulate --schedule and montecarlo "
                                      "--controller), schedule_gains.png, schedule_ramp.png (with --ramp), results.json and report.md", **kw)
     p.add_argument("config", metavar="CONFIG.toml", help="vehicle configuration ([uncertainty] is ignored)")
-    p.add_argument("--speed", required=True, metavar="A:B:N", help="speed grid [m/s], 0 < A < B <= 1500, N <= 1000")
+    p.add_argument("--speed", required=True, metavar="A:B:N", help=f"speed grid [m/s], 0 < A < B <= {MAX_SPEED_M_S:g}, N <= {MAX_GRID_POINTS}")
     p.add_argument("--sigma", required=True, metavar="A:B:N", help="cavitation-number grid [-], 0 < A < B <= 1")
     p.add_argument("--controller", default=None, choices=("place", "lqr"),
                    help="design at each point (default: the configuration's [design]: its poles placed, or "
@@ -304,9 +311,6 @@ def add_schedule_parser(subparsers, **kw):
 
 def cmd_schedule(args) -> int:
     """Run ``supercav schedule``; returns the exit code."""
-    from supercav.io.report_schedule import write_schedule
-    from supercav.jobs.schedule import run_schedule
-
     speeds = parse_range(args.speed, "speed")
     sigmas = parse_range(args.sigma, "sigma")
     ramp = parse_ramp(args.ramp) if getattr(args, "ramp", None) else None
@@ -314,6 +318,13 @@ def cmd_schedule(args) -> int:
     if nseg is not None and not 1 <= nseg <= 100_000:
         raise ValueError(f"--ramp-segments must be >= 1 and <= 100000 (constant-speed pieces, each trimmed and "
                          f"designed), got {brief(nseg)}")
+    from supercav.io.files import read_text
+
+    read_text(args.config, "configuration")  # before the model is imported (a second of start-up)
+    from supercav.io.config import load_config
+    from supercav.io.report_schedule import write_schedule
+    from supercav.jobs.schedule import run_schedule
+
     out = out_folder(getattr(args, "out", None), "schedule", args.config)
     options = {"speed": args.speed, "sigma": args.sigma, "controller": args.controller, "ramp": ramp,
                "ramp_segments": nseg}

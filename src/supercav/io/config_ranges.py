@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 from supercav._validate import brief
+from supercav.limits import MAX_SPEED_M_S, SPEED_REASON
 
 __all__ = ["Range", "RANGES", "check_range", "MAX_LENGTH_M"]
 
@@ -51,8 +52,7 @@ _COEF = _r(0.0, 100.0, "-", "an empirical coefficient of order one")
 #: ``RANGES[section][key]``; a section of ``actuators`` covers ``[actuators]`` and ``[actuators.<input>]``.
 RANGES = {
     "operating_point": {
-        "speed": _r(0.0, 1500.0, "m/s", "the model is incompressible: below the speed of sound in water, about "
-                                        "1480 m/s"),
+        "speed": _r(0.0, MAX_SPEED_M_S, "m/s", f"{SPEED_REASON}, about 1480 m/s"),
         "sigma": _r(0.0, 1.0, "-", "a supercavity needs a small cavitation number; the cavity formulas hold for "
                                    "sigma << 1"),
     },

@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from supercav._validate import brief
+from supercav.limits import MAX_T_END_S
 from supercav.montecarlo.problem import MonteCarloSettings
 from supercav.uncertainty import (ACTUATOR_INPUTS, Distribution, UncertaintySpec, actuator_target,
                                   continuous_families, family_parameters, is_actuator_path, nominal_value)
@@ -286,7 +287,7 @@ def parse_montecarlo(table) -> MonteCarloSettings:
 
 #: Ranges of the numbers of ``[montecarlo]``: (low, high, unit, reason); the settings check the rest.
 _MC_RANGES = {
-    "nonlinear_t_end": (1e-6, 3600.0, "s", "an hour of vehicle time per sample at most; the runs judge a transient"),
+    "nonlinear_t_end": (1e-6, MAX_T_END_S, "s", "an hour of vehicle time per sample at most; the runs judge a transient"),
     "nonlinear_dt": (1e-9, 1.0, "s", "a Runge-Kutta step between 1 ns and 1 s"),
     "nonlinear_dt_growth": (1.0, 2.0, "-", "each step at most twice the last keeps RK4 accurate"),
     "nonlinear_dt_max_factor": (1.0, 1e6, "-", "the largest step over the first"),

@@ -209,7 +209,7 @@ def plot_side_view(model, result, times, path, *, title: str | None = None) -> P
     for ax, tk in zip(axes[:, 0], times):
         k = int(np.argmin(np.abs(result.t - tk)))
         x = result.x[k]
-        ub, w, q, theta, z = model._unpack(x)
+        ub, w, q, theta, z = model.unpack(x)
         w_c = w + q * model.x_ref - q * model.x_c
         alpha = np.arctan2(w_c, ub)
         ca, sa = np.cos(alpha), np.sin(alpha)

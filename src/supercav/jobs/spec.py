@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from supercav._validate import brief
+from supercav.limits import MAX_T_END_S, T_END_REASON
 from supercav.control.design import DesignSpec
 from supercav.montecarlo.problem import MonteCarloSettings
 from supercav.simulate.closedloop import Actuator
@@ -23,13 +24,11 @@ from supercav.simulate.closedloop.spec import INITIAL_BOUNDS, check_initial
 from supercav.uncertainty import UncertaintySpec
 from supercav.vehicle import OperatingPoint, Vehicle
 
-__all__ = ["AnalysisSpec", "SimulationSettings", "Config", "DEFAULT_INITIAL", "MAX_T_END_S", "MAX_STEPS",
+__all__ = ["AnalysisSpec", "SimulationSettings", "Config", "DEFAULT_INITIAL", "MAX_STEPS",
            "MIN_DT_S", "MAX_STEP_RAD", "INITIAL_BOUNDS"]
 
 #: Default initial offset of a closed-loop run from its trim [state units]: a 0.5 m/s heave gust.
 DEFAULT_INITIAL = (("w", 0.5),)
-#: Longest simulated time [s]: an hour of vehicle time (a supercavitating run lasts seconds to minutes).
-MAX_T_END_S = 3600.0
 #: Most integration steps of one run (t_end / dt): about an hour of computing at the usual step.
 MAX_STEPS = 10**8
 #: Shortest integration step [s]: below it the rounding of t + dt spoils the time grid.
@@ -114,8 +113,7 @@ class SimulationSettings:
 
     def __post_init__(self):
         o = "[simulation]"
-        t_end = _positive(o, "t_end", self.t_end, "s", high=MAX_T_END_S,
-                          why="an hour of vehicle time; a supercavitating run lasts seconds to minutes")
+        t_end = _positive(o, "t_end", self.t_end, "s", high=MAX_T_END_S, why=T_END_REASON)
         object.__setattr__(self, "t_end", t_end)
         dt = _positive(o, "dt", self.dt, "s", allow_none=True, high=min(1.0, t_end), low=0.0,
                        why=f"at most 1 s and at most t_end = {t_end:g} s")

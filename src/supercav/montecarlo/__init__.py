@@ -30,11 +30,20 @@ Examples
 20
 """
 
-from supercav.montecarlo.evaluate import evaluate_chunk, evaluate_sample, evaluate_values, make_problem
-from supercav.montecarlo.problem import MonteCarloProblem, MonteCarloSettings, record_columns
-from supercav.montecarlo.runner import Progress, RunResult, run_montecarlo
-from supercav.montecarlo.summary import summarize, wilson_interval
+from supercav._lazy import lazy_names
+
+#: The public names and the module of each, imported on first use: the configuration reader needs
+#: :class:`MonteCarloSettings` only, not the evaluator.
+_LAZY = {
+    **dict.fromkeys(("evaluate_chunk", "evaluate_sample", "evaluate_values", "make_problem"),
+                    "supercav.montecarlo.evaluate"),
+    **dict.fromkeys(("MonteCarloProblem", "MonteCarloSettings", "record_columns"), "supercav.montecarlo.problem"),
+    **dict.fromkeys(("Progress", "RunResult", "run_montecarlo"), "supercav.montecarlo.runner"),
+    **dict.fromkeys(("summarize", "wilson_interval"), "supercav.montecarlo.summary"),
+}
 
 __all__ = ["MonteCarloSettings", "MonteCarloProblem", "make_problem", "evaluate_chunk", "evaluate_values",
            "evaluate_sample", "record_columns", "Progress", "RunResult", "run_montecarlo", "summarize",
            "wilson_interval"]
+
+__getattr__, __dir__ = lazy_names("supercav.montecarlo", _LAZY, globals())

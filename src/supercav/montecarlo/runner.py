@@ -40,6 +40,7 @@ import numpy as np
 from supercav._atomic import folder_lock
 from supercav._progress import Progress
 from supercav._validate import brief
+from supercav.limits import MAX_CHUNK_SIZE, MAX_SAMPLES, MAX_WORKERS
 from supercav.montecarlo.chunks import (CHUNK_FORMAT, STAGING, WARN_FIRST, ChunkRecomputed, StoredColumns,
                                         choose_folder, chunk_bounds, chunk_path, load_chunk, manifest,
                                         prepare_folder, promote, save_chunk)
@@ -48,15 +49,10 @@ from supercav.montecarlo.problem import MonteCarloProblem, record_columns
 from supercav.uncertainty import check_seed
 
 __all__ = ["Progress", "RunResult", "RunInterrupted", "RunEstimate", "StoredColumns", "run_montecarlo",
-           "estimate_run", "chunk_bounds", "promote", "SCHEDULER_TIMEOUT_S", "CHUNK_FORMAT", "MAX_SAMPLES",
-           "MAX_CHUNK_SIZE"]
+           "estimate_run", "chunk_bounds", "promote", "SCHEDULER_TIMEOUT_S", "CHUNK_FORMAT"]
 
 #: Time a ``--scheduler`` address gets to answer before the run is refused [s].
 SCHEDULER_TIMEOUT_S = 5.0
-#: Largest run: 10^12 samples (at about 40 us per sample 1.3 years of one core).
-MAX_SAMPLES = 10**12
-#: Largest chunk: a chunk is held in memory while it is computed (about 1 kB per sample with its reasons).
-MAX_CHUNK_SIZE = 10_000_000
 #: CPU time of one sample's linear analysis (draw, trim, linearization, poles, step metrics) [s]: 26 us
 #: (paper_montecarlo) and 49 us (dk2003_montecarlo) measured in chunks of 1000; for the estimate only.
 SAMPLE_CPU_S = 40e-6
@@ -289,8 +285,8 @@ def _check_args(problem, n, seed, workers, cs, resume, out, keep_columns):
         extra = f" ({estimate_run(problem, n).text()})" if isinstance(n, (int, np.integer)) and n > MAX_SAMPLES else ""
         raise ValueError(f"--n must be an integer in [1, {MAX_SAMPLES:.0e}] (samples), got {brief(n)}{extra}")
     seed = check_seed(seed)
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= 1024:
-        raise ValueError(f"--workers must be an integer in [1, 1024], got {brief(workers)}")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be an integer in [1, {MAX_WORKERS}], got {brief(workers)}")
     if isinstance(cs, bool) or not isinstance(cs, (int, np.integer)) or not 1 <= cs <= MAX_CHUNK_SIZE:
         raise ValueError(f"--chunk-size must be an integer in [1, {MAX_CHUNK_SIZE}] (samples; a chunk is held in "
                          f"memory), got {brief(cs)}")

@@ -7,7 +7,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.stats as st
 from scipy.special import ndtr, ndtri
 
 from supercav._validate import brief
@@ -31,14 +30,23 @@ def _interval_mass(frozen, low, high):
     return frozen.cdf(low), frozen.cdf(high), False
 
 
+def _stats():
+    """:mod:`scipy.stats`, imported when a distribution first needs it (it costs about half a second: a command
+    that refuses its input, or reads no scipy family, does not pay it)."""
+    import scipy.stats
+
+    return scipy.stats
+
+
 @functools.lru_cache(maxsize=1)
 def continuous_families() -> tuple:
     """Names of the continuous distribution families of :mod:`scipy.stats`."""
+    st = _stats()
     return tuple(sorted(n for n in dir(st) if isinstance(getattr(st, n, None), st.rv_continuous)))
 
 
 def _family(name: str):
-    dist = getattr(st, name, None) if name in continuous_families() else None
+    dist = getattr(_stats(), name, None) if name in continuous_families() else None
     if dist is None:
         raise ValueError(f"unknown distribution {brief(name)}: a continuous family of scipy.stats (e.g. norm, lognorm, "
                          "uniform, gamma, beta, weibull_min) or one of normal, truncnormal, uniform, lognormal, grid")

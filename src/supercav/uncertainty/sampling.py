@@ -7,7 +7,6 @@ import warnings
 
 import numpy as np
 from scipy.special import ndtr, ndtri
-from scipy.stats import qmc
 
 from supercav._validate import brief
 from supercav.uncertainty.distributions import UncertaintySpec
@@ -32,6 +31,8 @@ def check_seed(seed) -> int:
 
 @functools.lru_cache(maxsize=4)
 def _lhs_design(seed: int, n: int, k: int) -> np.ndarray:
+    from scipy.stats import qmc  # on first use: scipy.stats costs about half a second to import
+
     eng = qmc.LatinHypercube(d=k, scramble=True, rng=np.random.default_rng(np.random.SeedSequence(seed)))
     out = eng.random(n)
     out.setflags(write=False)
@@ -81,6 +82,8 @@ def sample_uniforms(seed: int, start: int, stop: int, k: int, sampler: str = "ra
             parts.append(rows[lo:hi])
         out = np.concatenate(parts)
     elif sampler == "sobol":
+        from scipy.stats import qmc
+
         eng = qmc.Sobol(d=k, scramble=True, rng=np.random.default_rng(np.random.SeedSequence(seed)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # balance properties of n != 2^m points: documented

@@ -16,6 +16,7 @@ from typing import Callable, Protocol, runtime_checkable
 import numpy as np
 
 from supercav._validate import brief, finite, nonnegative, positive
+from supercav.limits import MAX_SPEED_M_S
 from supercav.simulate.closedloop._grid import step_nodes
 
 __all__ = ["ClosedLoopModel", "DelayedModel", "Actuator", "SimulationSpec", "SaturationSummary", "INITIAL_BOUNDS",
@@ -23,7 +24,7 @@ __all__ = ["ClosedLoopModel", "DelayedModel", "Actuator", "SimulationSpec", "Sat
 
 #: Largest initial offset from trim per state: (bound, unit, reason).
 INITIAL_BOUNDS = {
-    "u": (1500.0, "m/s", "the speed of sound in water"), "w": (1500.0, "m/s", "the speed of sound in water"),
+    "u": (MAX_SPEED_M_S, "m/s", "the speed of sound in water"), "w": (MAX_SPEED_M_S, "m/s", "the speed of sound in water"),
     "q": (1e4, "rad/s", "a pitch rate of 1600 turns per second"), "theta": (math.pi, "rad", "a half turn"),
     "z": (1e4, "m", "deeper than any ocean"),
 }
