@@ -14,10 +14,8 @@ chunks or its outputs, an interrupt) leaves the finished run's chunks and output
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import importlib.util
-import io
 import json
 import shutil
 from pathlib import Path
@@ -25,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from supercav.io.cli import main
+from helpers import run
 from supercav.montecarlo import chunks as chunk_files
 
 #: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
@@ -39,13 +37,6 @@ MC = str(ROOT / "examples" / "dk2003_montecarlo.toml")
 N, CHUNK = 200, 50
 NAMES = [f"chunk-{a:013d}-{min(N, a + CHUNK):013d}.npz" for a in range(0, N, CHUNK)]
 VICTIM = NAMES[1]
-
-
-def run(argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(argv)
-    return rc, out.getvalue(), err.getvalue()
 
 
 def mc(out, *extra, seed=1):

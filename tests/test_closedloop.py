@@ -10,6 +10,8 @@ import sys
 
 import numpy as np
 import pytest
+
+from helpers import Delay, Oscillator
 import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 from scipy.signal import place_poles
@@ -36,27 +38,6 @@ class Linear:
 
 #: an unstable 2-state plant (eigenvalues 2 and -1), one input
 UNSTABLE = Linear([[1.0, 1.0], [2.0, 0.0]], [[0.0], [1.0]])
-
-
-class Oscillator:
-    """Damped oscillator y'' + 2 zeta om y' + om^2 y = om^2 u."""
-
-    state_names, input_names = ("w", "q"), ("u",)
-
-    def __init__(self, zeta=0.05, om=2.0):
-        self.zeta, self.om = zeta, om
-
-    def rhs(self, t, x, u):
-        return np.array([x[1], -2 * self.zeta * self.om * x[1] - self.om ** 2 * (x[0] - u[0])])
-
-    def exact(self, t, y0):
-        """Free response from (y0, 0)."""
-        wd = self.om * math.sqrt(1 - self.zeta ** 2)
-        s = self.zeta * self.om
-        e = np.exp(-s * t)
-        y = y0 * e * (np.cos(wd * t) + s / wd * np.sin(wd * t))
-        v = -y0 * e * (self.om ** 2 / wd) * np.sin(wd * t)
-        return np.stack([y, v], axis=-1)
 
 
 class Bounce:
@@ -153,18 +134,6 @@ def planing_reference(model, t_end, x0, dense=False, u=0.0):
             return (x, np.array(events), pieces) if dense else (x, np.array(events))
         events.append(t)
         contact = not contact
-
-
-class Delay:
-    """x' = -x(t - tau) (+ u)."""
-
-    state_names, input_names = ("x",), ("u",)
-
-    def __init__(self, delay=1.0):
-        self.delay = delay
-
-    def rhs_delayed(self, t, x, u, x_delayed):
-        return -x_delayed + u
 
 
 def delay_exact(t):

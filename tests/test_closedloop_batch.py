@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from supercav.simulate.closedloop import (Actuator, SimulationSpec, TimeResponse, constant_policy, gain_product,
                                           linear_state_feedback, simulate_closed_loop, step_nodes, zero_policy)
-from test_closedloop import Oscillator
+from helpers import Delay, Oscillator
 
 
 # ---------------------------------------------------------------- test models
@@ -61,18 +61,6 @@ class Unstable:
 
     def rhs(self, t, x, u):
         return np.array([x[0] + x[1], 2.0 * x[0] + u[0]])
-
-
-class Delay:
-    """x' = -x(t - tau) (+ u), scalar-only."""
-
-    state_names, input_names = ("x",), ("u",)
-
-    def __init__(self, delay=1.0):
-        self.delay = delay
-
-    def rhs_delayed(self, t, x, u, x_delayed):
-        return -x_delayed + u
 
 
 def _same(a, b):

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import MINIMAL_VEHICLE
 from supercav.control.design import DesignSpec
 from supercav.io.config import dumps_config, load_config, loads_config
 from supercav.jobs.montecarlo import nominal_controller
@@ -36,22 +37,7 @@ def test_round_trip_of_every_example(path):
     assert dumps_config(loads_config(text)) == text  # and the text is stable
 
 
-MINIMAL = """
-[operating_point]
-speed = 124.0
-sigma = 0.02
-[cavitator]
-radius = 0.0191
-[body]
-radius = 0.05808
-length = 1.8
-[fins]
-chord = 0.02
-span = 0.074
-distance = 1.2
-[mass]
-density_ratio = 2.0
-[open_loop]
+MINIMAL = MINIMAL_VEHICLE + """[open_loop]
 step_deg = 2.0
 """
 

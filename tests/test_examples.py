@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from test_fuzz import check_outputs, run
+from helpers import check_outputs, run
 
 #: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
 pytestmark = pytest.mark.slow

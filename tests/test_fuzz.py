@@ -15,21 +15,18 @@ mutant, so a failure is reproduced by its seed alone).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 import os
 import re
-import signal
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from supercav.io.cli import main
-from supercav.io.tables import read_table
+from helpers import check_outputs, run
+
 
 #: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
 pytestmark = pytest.mark.slow
@@ -39,8 +36,6 @@ EXAMPLES = {p.stem: p.read_text(encoding="utf-8") for p in sorted((ROOT / "examp
 #: Mutants run by CI (each a few milliseconds when refused, about a second when it runs).
 CI_MUTANTS = 40
 N_MUTANTS = int(os.environ.get("SUPERCAV_FUZZ", CI_MUTANTS))
-#: Longest run of one command [s of CPU time] before it counts as a hang (a run "without end").
-HANG_S = 120
 
 HOSTILE = [0, 0.0, -1, -1.0, math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, 10**30, 2**63, -(2**63),
            "x", "", True, [], {}, [1.0, "x"], {"a": 1}]
@@ -187,94 +182,6 @@ def _commands(stem: str, original: str, cfg: str, out: str, rng) -> list:
     if choice == "simulate":
         return ["simulate", cfg, "--t-end", "0.02", "--out", out]
     return ["schedule", cfg, "--speed", f"{0.95 * v:g}:{1.05 * v:g}:2", "--sigma", "0.018:0.03:2", "--out", out]
-
-
-class Hang(BaseException):
-    """A run past :data:`HANG_S` of CPU time (a BaseException: the command line does not catch it)."""
-
-
-def run(argv, seconds: int = HANG_S) -> tuple[int, str, str]:
-    """The command line in process: (exit code, stdout, stderr); a run past ``seconds`` of this process's CPU
-    time raises :class:`Hang`.
-
-    A hang guard, not a timing test: CPU time (``ITIMER_PROF``) does not grow when a busy machine shares its
-    cores, so a correct run is never stopped for waiting.  The most expensive command the tests run this way
-    (``reproduce``, the nonlinear paper Monte Carlo) costs under 10 s of CPU: 120 s is more than ten times that.
-    """
-    def alarm(signum, frame):
-        raise Hang(f"a run took more than {seconds} s of CPU: {argv}")
-
-    out, err = io.StringIO(), io.StringIO()
-    old = signal.signal(signal.SIGPROF, alarm)
-    signal.setitimer(signal.ITIMER_PROF, seconds)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            rc = main(argv)
-    finally:
-        signal.setitimer(signal.ITIMER_PROF, 0)
-        signal.signal(signal.SIGPROF, old)
-    return rc, out.getvalue(), err.getvalue()
-
-
-#: Step-metric columns of the Monte Carlo table: NaN on a valid sample whose closed loop is unstable, and where a
-#: metric is undefined (a percentage of a near-zero steady state, a rise time it never reaches).
-STEP_METRICS = ("dc_gain", "rise_time_s", "overshoot_pct", "undershoot_pct", "settling_time_s", "peak", "peak_time_s")
-_NONFINITE = re.compile(r"(?<![\w.])[-+]?(nan|inf|infinity)(?![\w])", re.IGNORECASE)
-#: An interval with an infinite end (a gain margin (0.2, inf): the loop stays stable for any gain increase)
-#: is a result, not a placeholder.
-_INTERVAL = re.compile(r"[(\[][^()\[\]]*,\s*inf[)\]]")
-
-
-def _placeholders(text: str, where: str) -> list:
-    bad = []
-    for line in text.splitlines():
-        body = line.lstrip("#").strip() if line.lstrip().startswith("#") else line  # headings, comments
-        if "#" in body or _NONFINITE.search(_INTERVAL.sub("", body)):
-            bad.append(f"{where}: {line.strip()[:120]}")
-    return bad
-
-
-def _json_strings(obj, where):
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            yield str(k)
-            yield from _json_strings(v, where)
-    elif isinstance(obj, list):
-        for v in obj:
-            yield from _json_strings(v, where)
-    elif isinstance(obj, str):
-        yield obj
-
-
-def check_outputs(folder: Path, stdout: str) -> list:
-    """What is wrong with the outputs of a successful run (empty: nothing)."""
-    bad = _placeholders(stdout, "stdout")
-    if not folder.is_dir():
-        return bad
-    for f in sorted(folder.iterdir()):
-        if f.suffix == ".json":
-            text = f.read_text(encoding="utf-8")
-            try:
-                data = json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
-            except ValueError as exc:
-                bad.append(f"{f.name}: not strict JSON ({exc})")
-                continue
-            bad += [f"{f.name}: {s[:120]}" for s in _json_strings(data, f.name) if "#" in s or _NONFINITE.search(s)]
-        elif f.suffix in (".md", ".toml"):
-            bad += _placeholders(f.read_text(encoding="utf-8"), f.name)
-        elif f.name.startswith("samples."):
-            cols = read_table(f)
-            valid = np.asarray(cols["valid"], dtype=bool)
-            stable = valid & np.asarray(cols["stable"], dtype=bool)
-            for k, c in cols.items():
-                if c.dtype.kind != "f":
-                    continue
-                if k in STEP_METRICS:   # undefined metrics are NaN (the table's documented convention), never inf
-                    if np.any(np.isinf(c[stable])) or (k == "dc_gain" and not np.all(np.isfinite(c[stable]))):
-                        bad.append(f"{f.name}: column {k} is infinite on a stable sample")
-                elif not np.all(np.isfinite(c[valid])):
-                    bad.append(f"{f.name}: column {k} is not finite on a valid sample")
-    return bad
 
 
 def fuzz_one(seed: int, tmp: Path) -> str | None:

@@ -15,40 +15,17 @@ from supercav.control.design import DesignSpec
 from supercav.eom import PitchModel
 from supercav.io.cli_montecarlo import load_problem
 from supercav.io.config import load_config
-from supercav.io.config_uncertainty import parse_uncertainty
 from supercav.jobs.montecarlo import nominal_controller
 from supercav.linearization import linearize
 from supercav.montecarlo.evaluate import evaluate_chunk, evaluate_sample, make_problem
-from supercav.montecarlo.problem import MonteCarloSettings, record_columns
+from supercav.montecarlo.problem import record_columns
 from supercav.simulate.metrics import step_info
 from supercav.trimming import trim
 from supercav.uncertainty import apply_values, sample_values
-from test_fuzz import run as run_cli_in_process
+from helpers import DK_UNC, PAPER_UNC, mc_problem as _problem, quiet as _quiet, run as run_cli_in_process
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-
-PAPER_UNC = {
-    "operating_point.speed": {"distribution": "normal", "rel_std": 0.05},
-    "operating_point.sigma": {"distribution": "uniform", "low": 0.017, "high": 0.023},
-    "cavitator.drag_coefficient": {"distribution": "truncnormal", "rel_std": 0.1, "low": 0.6, "high": 1.0},
-    "mass.mass": {"distribution": "lognormal", "log_std": 0.1},
-    "mass.pitch_inertia": {"distribution": "normal", "rel_std": 0.5},  # wide: some samples are negative
-    "fins.span": {"distribution": "normal", "rel_std": 0.05},
-}
-DK_UNC = {
-    "operating_point.speed": {"distribution": "normal", "rel_std": 0.1},
-    "operating_point.sigma": {"distribution": "truncnormal", "mean": 0.03, "std": 0.01, "low": 0.005, "high": 0.06},
-    "fins.effectiveness": {"distribution": "normal", "rel_std": 0.3},
-    "mass.cg_station": {"distribution": "uniform", "rel_half_width": 0.05},
-}
-
-
-def _problem(name, unc, controller="lqr", **settings):
-    cfg = load_config(EXAMPLES / f"{name}.toml")
-    spec = parse_uncertainty(unc, cfg.vehicle, cfg.op)
-    return make_problem(cfg.vehicle, cfg.op, spec, MonteCarloSettings(**settings), nominal_controller(cfg, controller))
-
 
 @pytest.fixture(scope="module")
 def paper_problem():
@@ -179,10 +156,6 @@ def test_scheduled_gain_per_sample(tmp_path):
 from supercav.montecarlo.runner import Progress, run_montecarlo  # noqa: E402
 from supercav.io.tables import read_table, write_table  # noqa: E402
 from supercav.montecarlo.summary import summarize, wilson_interval  # noqa: E402
-
-
-def _quiet(n):
-    return Progress(n, enabled=False)
 
 
 @pytest.fixture(scope="module")

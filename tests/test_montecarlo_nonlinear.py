@@ -10,23 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import load_problem_text, quiet as _quiet
 from oracles import solve_ivp_sample
 from supercav.io.cli_montecarlo import add_montecarlo_parser
-from supercav.io.config import loads_config
 from supercav.io.config_uncertainty import parse_montecarlo as parse_settings
 from supercav.io.config_uncertainty import parse_uncertainty
 from supercav.io.tables import read_table
-from supercav.jobs.montecarlo import nominal_controller, problem_from_config
 from supercav.montecarlo.evaluate import evaluate_chunk
-from supercav.montecarlo.runner import Progress, run_montecarlo
+from supercav.montecarlo.runner import run_montecarlo
 from supercav.uncertainty import sample_values
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-
-
-def _quiet(n):
-    return Progress(n, enabled=False)
 
 
 def _same(a, b):
@@ -35,11 +30,6 @@ def _same(a, b):
     if a.dtype.kind == "f":
         return a.shape == b.shape and np.array_equal(a.view(np.int64), np.asarray(b, dtype=float).view(np.int64))
     return a.shape == b.shape and all(x == y for x, y in zip(a.tolist(), b.tolist()))
-
-
-def load_problem_text(text, nonlinear=False, controller=None):
-    cfg = loads_config(text)
-    return cfg, problem_from_config(cfg, nominal_controller(cfg, controller), nonlinear=nonlinear)
 
 
 def _run_cli(argv):

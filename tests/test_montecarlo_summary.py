@@ -26,8 +26,7 @@ from supercav.linearization import linearize
 from supercav.montecarlo.runner import run_montecarlo
 from supercav.montecarlo.summary import summarize
 from supercav.trimming import trim
-from test_montecarlo import DK_UNC, EXAMPLES, PAPER_UNC, _problem, _quiet
-from test_montecarlo_nonlinear import load_problem_text
+from helpers import DK_UNC, EXAMPLES, PAPER_UNC, load_problem_text, mc_problem as _problem, quiet as _quiet
 
 #: Metrics summarised (summary.py docstring: "percentiles, over the stable samples for the step metrics").
 LINEAR_METRICS = ("abscissa", "damping", "wn_least_damped", "trim_delta_c", "trim_delta_f")

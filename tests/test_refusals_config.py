@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import MINIMAL_VEHICLE
 from supercav.io.config import dumps_config, load_config, load_schedule, loads_config
 from supercav.jobs.spec import SimulationSettings
 from supercav.simulate.closedloop import Actuator
@@ -37,22 +38,7 @@ from supercav.vehicle import preset
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 
 #: A valid configuration with the five required sections (mass from the density ratio).
-MINIMAL = """
-[operating_point]
-speed = 124.0
-sigma = 0.02
-[cavitator]
-radius = 0.0191
-[body]
-radius = 0.05808
-length = 1.8
-[fins]
-chord = 0.02
-span = 0.074
-distance = 1.2
-[mass]
-density_ratio = 2.0
-"""
+MINIMAL = MINIMAL_VEHICLE
 
 
 def sub(old: str, new: str) -> str:
