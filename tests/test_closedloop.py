@@ -495,7 +495,8 @@ def test_no_limit_cycle_for_decaying_diverging_or_settled_runs():
     r = simulate_closed_loop(Oscillator(zeta=0.9), [1.0, 0.0], zero_policy(1),
                              SimulationSpec(t_end=60.0, dt=0.01))
     assert detect_limit_cycle(r, "w") is None
-    assert "does not oscillate" in find_limit_cycle(r, "w").reason
+    # over 60 s at zeta = 0.9 the tail is down to 1e-23: settled
+    assert "is constant over the tail" in find_limit_cycle(r, "w").reason
     r = simulate_closed_loop(Bounce(), [0.0, 1.0], zero_policy(1), SimulationSpec(t_end=8.0, dt=0.01))
     assert "only 1 whole oscillation cycle" in find_limit_cycle(r, "y").reason
 
@@ -652,3 +653,31 @@ class WrongShape(Integrator):
 def test_model_returning_the_wrong_shape_is_an_error():
     with pytest.raises(ValueError, match=r"model rhs must return shape \(1,\)"):
         simulate_closed_loop(WrongShape(), [0.0], zero_policy(1), SimulationSpec(t_end=1.0, dt=0.1))
+
+
+def test_rounding_noise_on_a_settled_run_is_not_a_period():
+    # a heave settled by t = 5 s (0.01 exp(-10 t)) with a 1e-13 m/s ripple, the size of the rounding of a trim
+    # value: under the old rule (the tail's range against 1e-12 of the tail's own magnitude, 1e-25) the ripple
+    # was a "periodic orbit" of 1/37 s; against the run's range (0.01) it is rounding
+    from supercav.simulate.response import TimeResponse
+
+    t = np.linspace(0.0, 10.0, 20001)
+    w = 0.01 * np.exp(-10.0 * t) + 1e-13 * np.sin(2 * np.pi * 37.0 * t)
+    r = TimeResponse(t=t, x=w[:, None], state_names=("w",))
+    found = find_limit_cycle(r, "w")
+    assert found.cycle is None
+    assert found.reason.startswith("'w' is constant over the tail (range 2e-13): the response settled")
+
+
+def test_too_short_a_run_is_too_few_cycles_not_no_oscillation():
+    # an undamped oscillator of period 10 s over 15 s: the tail (7.5-15 s) holds 0.75 of a cycle, one crossing
+    # each way; the motion oscillates, the run is too short to judge it
+    osc = Oscillator(zeta=0.0, om=2 * np.pi / 10.0)
+    r = simulate_closed_loop(osc, [1.0, 0.0], zero_policy(1), SimulationSpec(t_end=15.0, dt=0.01))
+    reason = find_limit_cycle(r, "w").reason
+    assert reason == ("only 0 whole oscillation cycle(s) of 'w' in the tail (t >= 7.5 s); need 3: too few to "
+                      "judge a periodic orbit (a longer run has more)")
+    # a drift through its mean (one crossing) is not an oscillation
+    t = np.linspace(0.0, 10.0, 2001)
+    drift = TimeResponse(t=t, x=np.tanh(t - 7.5)[:, None], state_names=("w",))
+    assert "does not oscillate in the tail" in find_limit_cycle(drift, "w").reason

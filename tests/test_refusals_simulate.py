@@ -561,8 +561,8 @@ STOPPED = "state 'w' = 30 exceeded the divergence limit 24.8 at t = 20 s: the ru
                  "'w' does not oscillate in the tail (t >= 10 s): the response settles or drifts without a "
                  "periodic orbit", id="drifting"),
     pytest.param(_response(np.sin(2 * np.pi * T / 4)),
-                 "only 2 whole oscillation cycle(s) of 'w' in the tail (t >= 10 s); need 3",
-                 id="too-few-cycles"),
+                 "only 2 whole oscillation cycle(s) of 'w' in the tail (t >= 10 s); need 3: too few to judge a "
+                 "periodic orbit (a longer run has more)", id="too-few-cycles"),
     pytest.param(_response(np.exp(-0.2 * T) * np.sin(2 * np.pi * T)),
                  "the cycle amplitude of 'w' drifts by 137% across 8 cycles (> rtol = 2%): a decaying "
                  "oscillation, not a periodic orbit", id="decaying"),

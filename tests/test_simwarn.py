@@ -371,3 +371,30 @@ def test_the_step_check_compares_runs_inside_their_model_only():
     la, lb = case.step_check.t_stop
     assert la == pytest.approx(1.98e-3, rel=0.01) and abs(la - lb) <= 2 * case.dt
     assert case.step_check.same_outcome and "inside the model" in case.step_check.message
+
+
+def test_reproduce_states_where_the_printed_a_and_b_put_the_cavitator(rep):
+    # the model's B21 / B11 is the lever -m x_c / I_y of the cavitator force (the fin force has no delta_c
+    # term): with x_c > 0 (ahead of the CG) B11 and B21 have opposite signs, the printed (34) has them alike
+    text = reproduce_markdown(rep)
+    best = rep.identification.best
+    lever = -best.params["mass_kg"] * best.vehicle.x_cavitator / best.params["pitch_inertia_kg_m2"]
+    assert best.vehicle.x_cavitator > 0 and best.B[0, 0] * best.B[1, 0] < 0
+    assert best.B[1, 0] / best.B[0, 0] == pytest.approx(lever, rel=1e-3)
+    assert (f"the printed A places the cavitator ahead of the centre of gravity (the station fitted to the printed "
+            f"entries is x_c = {best.vehicle.x_cavitator:.4g} m ahead)") in text
+    assert f"(the model's B21 / B11 = {best.B[1, 0] / best.B[0, 0]:.4g}, -m x_c / I_y = {lever:.4g})" in text
+    assert "The printed A and B disagree" in text
+
+
+def test_reproduce_states_the_mean_density_with_both_radii(rep):
+    # m / (rho (7/9) pi R^2 L): 5.9411 kg over the paper's R = 0.05808 m and the benchmark's 0.0508 m, L = 1.8 m
+    ident = rep.identification
+    m = ident.best.params["mass_kg"]
+    for radius, expected in ((0.05808, 0.4004), (0.0508, 0.5234)):
+        ratio = m / (1000.0 * 7.0 / 9.0 * math.pi * radius**2 * 1.8)
+        assert ratio == pytest.approx(expected, abs=1e-4) and ident.mean_density_ratio_for(radius) == pytest.approx(
+            ratio, rel=1e-12)
+    text = reproduce_markdown(rep)
+    assert ("a mean density of 0.40 of water's with the paper's body radius 0.05808 m (0.52 with the benchmark's "
+            "0.0508 m): lighter than water either way") in text

@@ -462,8 +462,12 @@ DK_COMPONENTS = Components(cavitator="linear", fins="benchmark", planing="benchm
                            kinematics="small-angle", reference="cavitator")
 
 
+#: The benchmark hull [DK2003]: radius 0.0508 m (2 in), length 1.8 m.
+DK_BODY = Body(radius=0.0508, length=1.8)
+
+
 def _dk2003() -> tuple[Vehicle, OperatingPoint]:
-    body = Body(radius=0.0508, length=1.8)
+    body = DK_BODY
     water = Water(density=1000.0, gravity=9.81)
     vehicle = Vehicle(
         cavitator=Cavitator(radius=0.0191, station=0.0, drag_coefficient=0.82),

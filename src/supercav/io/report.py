@@ -297,9 +297,13 @@ def reproduce_markdown(rep: Reproduction) -> str:
             f"- The last printed digits of {', '.join(e['name'] for e in ident.entries if e['digits'] < e['printed_digits'])}: "
             f"the printed A is internally inconsistent at {ch['A_identity']['relative_residual']:.1e} relative "
             "(section 4), beyond its rounding.")
+    lever = -best.params["mass_kg"] * best.vehicle.x_cavitator / best.params["pitch_inertia_kg_m2"]
     L += ["## 10. What could not be reproduced, and why", "",
-          f"- The sign of {', '.join(ident.sign_mismatch)}: B11 and B21 have the same sign in (34), which would put "
-          "the cavitator behind the centre of gravity. The model keeps the physics and reports the mismatch.",
+          f"- The sign of {', '.join(ident.sign_mismatch)}: the printed A places the cavitator ahead of the centre of "
+          f"gravity (the station fitted to the printed entries is x_c = {best.vehicle.x_cavitator:.4g} m ahead), and a cavitator there gives B11 and B21 opposite signs "
+          f"(the model's B21 / B11 = {best.B[1, 0] / best.B[0, 0]:.4g}, -m x_c / I_y = {lever:.4g}); the printed B "
+          "has them with the same sign, which only a cavitator behind the centre of gravity "
+          "would give. The printed A and B disagree: the model keeps the geometry of A and reports the sign of B11.",
           last,
           "- The mass and inertia of the Dzielski-Kurdila formulas: with a density ratio of 2 they give "
           f"{dk.mass:.4g} kg and {dk.pitch_inertia:.4g} kg m^2, against the {best.params['mass_kg']:.4g} kg and "

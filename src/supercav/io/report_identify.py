@@ -14,7 +14,7 @@ import numpy as np
 from supercav.hydro.cavity import P_VAPOUR_20C, vapour_cavitation_number, vapour_cavity_depth
 from supercav.jobs.identify import POINT_DESCRIPTIONS
 from supercav.jobs.printed import ENTRY_NAMES
-from supercav.vehicle import DK_DENSITY_RATIO, MassProperties
+from supercav.vehicle import DK_BODY, DK_DENSITY_RATIO, MassProperties
 
 __all__ = ["own_trim_difference", "identification_results", "identification_markdown", "consistency_markdown",
            "surface_laws_markdown", "surface_laws_results"]
@@ -62,6 +62,7 @@ def identification_results(ident, own_A, own_B) -> dict:
         "left_out": best.left_out, "rms_relative_error": best.rms, "max_relative_error": best.max_error,
         "free_fin_distance_m": ident.free_distance.params["fin_distance_m"],
         "mean_density_ratio": ident.mean_density_ratio,
+        "mean_density_ratio_benchmark_radius": ident.mean_density_ratio_for(DK_BODY.radius),
     }
     agreement = {
         "A_digits": ident.A_digits, "B_digits": ident.B_digits, "sign_mismatch": ident.sign_mismatch,
@@ -102,8 +103,9 @@ def identification_markdown(ident, tp, op, v) -> list:
          f"{abs(best.params['cg_station_m'] / dk.cg_station - 1):.1e} relative, but the mass and inertia "
          "do not follow the Dzielski-Kurdila formulas (no single density ratio gives both). The identified mass "
          f"gives the hull (cone over the forward third, cylinder aft) a mean density of "
-         f"{ident.mean_density_ratio:.2f} of water's: lighter than water, where the benchmark's is "
-         f"{DK_DENSITY_RATIO:g}.", "",
+         f"{ident.mean_density_ratio:.2f} of water's with the paper's body radius {v.body.radius:g} m "
+         f"({ident.mean_density_ratio_for(DK_BODY.radius):.2f} with the benchmark's {DK_BODY.radius:g} m): "
+         f"{_lighter(ident)}, where the benchmark's is {DK_DENSITY_RATIO:g}.", "",
          f"Check on the known distance: refitting with the fin-cavitator distance free as well gives "
          f"{ident.free_distance.params['fin_distance_m']:.6g} m (given: {v.fins.distance:g} m).", "",
          "Kept (best self-consistent fit, section 4):", "",
@@ -241,3 +243,13 @@ def surface_laws_markdown(laws, op, water) -> list:
             f"sigma = {r['vapour_sigma_at_surface']:.4f}): the vapour cavitation number grows with depth, so "
             "deeper the cavity must be ventilated (gas fed in) and shallower no cavity has this sigma."), ""]
     return L
+
+
+def _lighter(ident) -> str:
+    """Whether the identified hull is lighter or heavier than water with either radius, in words."""
+    both = (ident.mean_density_ratio, ident.mean_density_ratio_for(DK_BODY.radius))
+    if max(both) < 1.0:
+        return "lighter than water either way"
+    if min(both) > 1.0:
+        return "heavier than water either way"
+    return "lighter than water with one radius and heavier with the other"

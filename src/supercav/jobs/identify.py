@@ -250,9 +250,14 @@ class Identification:
     @property
     def mean_density_ratio(self) -> float:
         """Identified mass over the water displaced by the hull [-]: cone over the forward third, cylinder aft
-        [DK2003], volume ``(7/9) pi R^2 L``."""
+        [DK2003], volume ``(7/9) pi R^2 L``, with the hull's printed radius."""
+        return self.mean_density_ratio_for(self.vehicle.body.radius)
+
+    def mean_density_ratio_for(self, radius: float) -> float:
+        """:attr:`mean_density_ratio` with a hull of ``radius`` [m] (the ratio goes as 1 / radius^2: the paper's
+        printed radius and the benchmark's give different densities for the same identified mass)."""
         b = self.vehicle.body
-        return self.best.params["mass_kg"] / (self.vehicle.water.density * 7.0 / 9.0 * math.pi * b.radius**2 * b.length)
+        return self.best.params["mass_kg"] / (self.vehicle.water.density * 7.0 / 9.0 * math.pi * radius**2 * b.length)
 
     @property
     def misses(self) -> list:

@@ -130,6 +130,10 @@ class LimitCycleSearch:
     reason: str
 
 
+#: A tail whose range is at most this share of the whole run's range has settled (what is left is rounding).
+SETTLED_SHARE = 1e-9
+
+
 def _signal(result: TimeResponse, name: str) -> np.ndarray:
     if name in result.state_names:
         return result.state(name)
@@ -233,16 +237,22 @@ def find_limit_cycle(result: TimeResponse, signal: str = "w", *, planing_output:
     tt, s = t[tail], sig_all[tail] - np.mean(sig_all[tail])
     span = float(np.ptp(s)) if s.size else 0.0
     scale = float(np.max(np.abs(sig_all[tail]))) if s.size else 0.0
-    if s.size < 4 * min_cycles or span <= 1e-12 * max(scale, np.finfo(float).tiny):
+    # settled: what is left in the tail is rounding, not motion (a share of the run's own range, so that the
+    # crossings of numerical noise around a settled value are never read as a period)
+    floor = max(SETTLED_SHARE * float(np.ptp(sig_all)), 1e-12 * scale, np.finfo(float).tiny)
+    if s.size < 4 * min_cycles or span <= floor:
         return LimitCycleSearch(None, f"{signal!r} is constant over the tail (range {span:.3g}): the response"
                                 " settled, no oscillation")
     tc = _upward_crossings(tt, s, hysteresis * 0.5 * span)
-    if tc.size < 2:
+    # a drift crosses its mean once, an oscillation at least once each way: one crossing is no oscillation,
+    # an up and a down crossing without a whole cycle are too few cycles, not no oscillation
+    if tc.size + _upward_crossings(tt, -s, hysteresis * 0.5 * span).size < 2:
         return LimitCycleSearch(None, f"{signal!r} does not oscillate in the tail (t >= {t_cut:.4g} s):"
                                 " the response settles or drifts without a periodic orbit")
     if tc.size < min_cycles + 1:
         return LimitCycleSearch(None, f"only {tc.size - 1} whole oscillation cycle(s) of {signal!r}"
-                                f" in the tail (t >= {t_cut:.4g} s); need {min_cycles}")
+                                f" in the tail (t >= {t_cut:.4g} s); need {min_cycles}: too few to judge a"
+                                " periodic orbit (a longer run has more)")
     reasons = []
     for k in (1, 2, 3):
         marks = tc[::k]
