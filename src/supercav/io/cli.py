@@ -136,6 +136,9 @@ def _cmd_analyze(args) -> int:
             paths = write_analysis(an, out)
         folder.finish(paths.values())
     pl = an.placement
+    if an.configured_controller is not None:
+        _say(f"note: {an.configured_controller}")
+    print(f"poles: {an.poles_source}")
     print(f"trim: delta_c = {math.degrees(an.trim.u[0]):.4f} deg, delta_f = {math.degrees(an.trim.u[1]):.4f} deg")
     print(f"open-loop eigenvalues: {', '.join(f'{complex(z):.6g}' for z in an.open_loop.eigenvalues)} rad/s")
     print(f"K = {np.array2string(pl.K, precision=5)}; kappa_2(X) = {pl.cond_X:.4g}")

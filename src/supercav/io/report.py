@@ -96,7 +96,8 @@ def analysis_results(an: Analysis) -> dict:
         "open_loop": _open_loop_block(an.open_loop),
         "design": {"poles": pl.requested, "achieved": pl.poles, "K": pl.K,
                    "K_alternatives": [a.K for a in pl.alternatives], "cond_X": pl.cond_X, "norm_K": pl.norm_K,
-                   "pole_error": pl.pole_error, "method": pl.method, "note": pl.note},
+                   "pole_error": pl.pole_error, "method": pl.method, "note": pl.note,
+                   "poles_source": an.poles_source, "configured_controller": an.configured_controller},
         "step": _step_block(an.steps),
     })
 
@@ -329,9 +330,12 @@ def analysis_markdown(an: Analysis) -> str:
          f"Open-loop eigenvalues: {', '.join(_c(z) for z in an.open_loop.eigenvalues)} rad/s; controllable: "
          f"{an.open_loop.controllability.controllable}.", "",
          "## Design", "",
-         f"Poles {', '.join(_c(z) for z in pl.requested)} rad/s; K = {_matrix(pl.K)}; kappa_2(X) = {pl.cond_X:.4g}; "
-         f"||K||_F = {pl.norm_K:.4g}; method: {pl.method}. {pl.note}", "",
-         "## Closed-loop steps", ""]
+         f"Robust pole placement on (w, q). Poles {', '.join(_c(z) for z in pl.requested)} rad/s "
+         f"({an.poles_source}); K = {_matrix(pl.K)}; kappa_2(X) = {pl.cond_X:.4g}; "
+         f"||K||_F = {pl.norm_K:.4g}; method: {pl.method}. {pl.note}", ""]
+    if an.configured_controller is not None:
+        L += [f"Note: {an.configured_controller}.", ""]
+    L += ["## Closed-loop steps", ""]
     _step_table(an.steps, L)
     L += ["", "![open loop](fig1_open_loop.png)", "", "![closed loop](fig2_closed_loop.png)", ""]
     return "\n".join(L)
