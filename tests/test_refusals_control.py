@@ -352,7 +352,11 @@ DESIGN = [
          '"path/to/schedule.toml" or --schedule FILE (a file written by supercav schedule)'),
     case("controller-k-shape",
          lambda: Controller("gain", np.zeros((1, 2)), ("w", "q"), ("delta_c", "delta_f"), ("w", "q")),
-         "Controller.K must be finite of shape (inputs, states) = (2, 2), got (1, 2)"),
+         "Controller.K must have the shape (inputs, states) = (2, 2), got (1, 2)"),
+    case("controller-k-nan",
+         lambda: Controller("gain", np.array([[0.0, np.nan], [1.0, 2.0]]), ("w", "q"), ("delta_c", "delta_f"),
+                            ("w", "q")),
+         "Controller.K must be finite, got [[0.0, nan], [1.0, 2.0]]"),
     case("controller-feedback-states",
          lambda: Controller("gain", np.zeros((2, 2)), ("w", "q"), ("delta_c", "delta_f"), ("w", "theta")),
          "feedback states ['theta'] are not states of the model ('w', 'q')"),
@@ -402,8 +406,10 @@ DESIGN = [
     case("file-gain-ragged", gains(gain=[[1.0, 2.0], [3.0]], feedback_states=["w", "q"]),
          "controller file 'k.toml': gain must be a matrix of numbers"),
     case("file-gain-shape", gains(gain=[[1.0, 2.0, 3.0], [3.0, 4.0, 5.0]], feedback_states=["w", "q"]),
-         "controller file 'k.toml': gain must be 2x2 finite numbers (inputs x feedback states), got shape "
+         "controller file 'k.toml': gain must be 2x2 numbers (inputs x feedback states), got shape "
          "(2, 3)"),
+    case("file-gain-inf", gains(gain=[[1.0, 2.0], [3.0, float("inf")]], feedback_states=["w", "q"]),
+         "controller file 'k.toml': gain must be finite, got [[1.0, 2.0], [3.0, inf]]"),
     case("file-feedback-unknown", gains(gain=GAIN, feedback_states=["w", "alpha"]),
          "controller file 'k.toml': feedback states ['alpha'] are not states of the model ('u', 'w', 'q', "
          "'theta', 'z')"),
@@ -416,8 +422,13 @@ DESIGN = [
          "'theta', 'z')"),
     case("schedule-gains-shape",
          lambda: GainSchedule((120.0, 130.0), (0.02,), ("w", "q"), np.zeros((2, 2, 2))),
-         "gain schedule: gains must be finite with shape (2, 1, 2, 2) (speeds x sigmas x inputs x feedback "
+         "gain schedule: gains must have the shape (2, 1, 2, 2) (speeds x sigmas x inputs x feedback "
          "states), got (2, 2, 2)"),
+    case("schedule-gains-nan",
+         lambda: GainSchedule((120.0, 130.0), (0.02,), ("w", "q"),
+                              np.where(np.arange(8).reshape(2, 1, 2, 2) == 5, np.nan, 0.0)),
+         "gain schedule: gains must be finite, got nan at index (1, 0, 0, 1) (speed, sigma, input, feedback "
+         "state)"),
     case("schedule-speeds-decreasing",
          lambda: GainSchedule((130.0, 120.0), (0.02,), ("w", "q"), np.zeros((2, 1, 2, 2))),
          "gain schedule: speeds must be a non-empty increasing list"),
@@ -432,6 +443,9 @@ DESIGN = [
          lambda: schedule_from_data(schedule_data(speeds=[130.0, 120.0],
                                                   gains=np.zeros((2, 1, 2, 2)).tolist()), "s.toml"),
          "s.toml: gain schedule: speeds must be a non-empty increasing list"),
+    case("operating-point-nan-in-an-array",  # the number as Python writes it, not numpy's np.float64(nan)
+         lambda: OperatingPoint(speed=np.array([124.0, np.nan]), sigma=0.02),
+         "OperatingPoint.speed must be finite [m/s], got nan (sample 1 of 2)"),
     case("grid-speed-zero", lambda: linear_grid(*preset("paper"), [120.0, 0.0], [0.02, 0.02], ("w", "q")),
          "OperatingPoint.speed must be > 0 [m/s], got 0.0 (sample 1 of 2)"),
     case("grid-short-cavity",

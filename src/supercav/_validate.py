@@ -103,6 +103,11 @@ def stack_last(cols) -> np.ndarray:
     return out
 
 
+def _plain(value):
+    """A numpy scalar as the Python number it holds (its repr is ``nan``, not ``np.float64(nan)``)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
 def _pick(value, i):
     return value if i is None or np.ndim(value) == 0 else np.asarray(value).reshape(-1)[i]
 
@@ -165,7 +170,7 @@ def finite(owner: str, name: str, value, unit: str):
     """Check a finite real number (or array of them); returns it as float (or float array)."""
     v = _real(owner, name, value, unit)
     if isinstance(v, np.ndarray):
-        require(~np.isfinite(v), lambda i: f"{owner}.{name} must be finite [{unit}], got {brief(_pick(v, i))}")
+        require(~np.isfinite(v), lambda i: f"{owner}.{name} must be finite [{unit}], got {brief(_plain(_pick(v, i)))}")
         return v
     if not math.isfinite(v):
         require(True, lambda i: f"{owner}.{name} must be finite [{unit}], got {brief(v)}")

@@ -150,9 +150,11 @@ class Controller:
 
     def __post_init__(self):
         K = np.asarray(self.K, dtype=float)
-        if K.shape != (len(self.input_names), len(self.state_names)) or not np.all(np.isfinite(K)):
-            raise ValueError(f"Controller.K must be finite of shape (inputs, states) = ({len(self.input_names)}, "
+        if K.shape != (len(self.input_names), len(self.state_names)):
+            raise ValueError(f"Controller.K must have the shape (inputs, states) = ({len(self.input_names)}, "
                              f"{len(self.state_names)}), got {K.shape}")
+        if not np.all(np.isfinite(K)):
+            raise ValueError(f"Controller.K must be finite, got {brief(K.tolist())}")
         object.__setattr__(self, "K", K)
         for name in ("state_names", "input_names", "feedback_states"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
@@ -330,9 +332,11 @@ def controller_from_data(data: dict, lm, source: str = "controller file") -> Con
     except (TypeError, ValueError):
         raise ValueError(f"controller file {str(p)!r}: gain must be a matrix of numbers") from None
     m = lm.B.shape[-1]
-    if K.shape != (m, len(fb)) or not np.all(np.isfinite(K)):
-        raise ValueError(f"controller file {str(p)!r}: gain must be {m}x{len(fb)} finite numbers "
+    if K.shape != (m, len(fb)):
+        raise ValueError(f"controller file {str(p)!r}: gain must be {m}x{len(fb)} numbers "
                          f"(inputs x feedback states), got shape {K.shape}")
+    if not np.all(np.isfinite(K)):
+        raise ValueError(f"controller file {str(p)!r}: gain must be finite, got {brief(K.tolist())}")
     unknown = [s for s in fb if s not in lm.state_names]
     if unknown:
         raise ValueError(f"controller file {str(p)!r}: feedback states {unknown} are not states of the model "

@@ -71,9 +71,13 @@ class GainSchedule:
     def __post_init__(self):
         g = np.asarray(self.gains, dtype=float)
         shape = (len(self.speeds), len(self.sigmas), len(INPUT_NAMES), len(self.feedback_states))
-        if g.shape != shape or not np.all(np.isfinite(g)):
-            raise ValueError(f"gain schedule: gains must be finite with shape {shape} (speeds x sigmas x inputs x "
+        if g.shape != shape:
+            raise ValueError(f"gain schedule: gains must have the shape {shape} (speeds x sigmas x inputs x "
                              f"feedback states), got {g.shape}")
+        if not np.all(np.isfinite(g)):
+            bad = tuple(int(k) for k in np.argwhere(~np.isfinite(g))[0])
+            raise ValueError(f"gain schedule: gains must be finite, got {brief(g[bad].item())} at index {bad} "
+                             "(speed, sigma, input, feedback state)")
         for name in ("speeds", "sigmas"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.size == 0 or np.any(np.diff(v) <= 0):
