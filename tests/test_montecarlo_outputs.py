@@ -131,3 +131,35 @@ def test_influence_names_its_metric_covers_every_parameter_and_validity(monkeypa
         if d["spearman"] is not None:
             assert d["ci95"][0] <= d["spearman"] <= d["ci95"][1]
     assert "Fisher z" in inf["valid"]["metric"]
+
+
+def test_parameter_axes_have_few_ticks_and_the_pole_cloud_no_empty_half_plane(monkeypatch):
+    # the sigma axis of mc_stability had 7 ticks of 6 characters in 3.4 inches (0.02250.02500.0275...)
+    from supercav.io.plotting_montecarlo import plot_histograms, plot_pole_cloud, plot_stability_vs_parameters
+
+    prob, cols = _problem_and_columns(False)
+    for fn, args in ((plot_stability_vs_parameters, (cols, prob, "x.png")), (plot_histograms, (cols, "x.png"))):
+        fig = _captured(monkeypatch, fn, *args)
+        for ax in fig.axes:
+            lo, hi = ax.get_xlim()
+            shown = [t for t in ax.get_xticks() if lo <= t <= hi]
+            assert 2 <= len(shown) <= 6, (fn.__name__, ax.get_xlabel(), shown)
+    fig = _captured(monkeypatch, plot_pole_cloud, cols, prob, "x.png")
+    ax = fig.axes[0]
+    re = np.concatenate([np.asarray(cols[f"pole{k}_re"])[np.asarray(cols["valid"], bool)]
+                         for k in range(len(prob.analysis_states))])
+    assert np.all(re < 0)  # every valid sample stable: the right half-plane holds no pole
+    # the axis ends at the linear threshold right of 0: the imaginary axis and a margin, no empty half-plane
+    assert ax.get_xscale() == "symlog" and ax.get_xlim()[1] == ax.xaxis.get_transform().linthresh
+
+
+def test_influence_says_why_a_correlation_is_undefined(monkeypatch):
+    from supercav.io.plotting_montecarlo import plot_influence
+
+    prob, cols = _problem_and_columns(False)
+    cols = dict(cols)
+    cols["valid"] = np.ones_like(np.asarray(cols["valid"]), dtype=bool)  # every sample valid: validity constant
+    fig = _captured(monkeypatch, plot_influence, cols, prob, "x.png")
+    panel = next(ax for ax in fig.axes if "validity" in ax.get_title())
+    assert [t.get_text() for t in panel.texts] == [f"undefined:\nevery sample is valid\n({len(cols['valid'])} of "
+                                                   f"{len(cols['valid'])})"]

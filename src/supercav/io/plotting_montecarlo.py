@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from matplotlib.ticker import MaxNLocator
+
 from supercav.io.plotting import plt, save_figure
 from supercav.montecarlo.summary import OUTCOMES, influence, wilson_interval
 
@@ -49,6 +51,13 @@ def _symlog_axis(ax, re):
     ticks = [-d for d in reversed(dec)] + [0.0] + (dec if np.any(re > 0) else [])
     ax.set_xscale("symlog", linthresh=lt, linscale=0.5)
     ax.set_xticks(ticks)
+    if not np.any(re > 0):  # no unstable pole: no empty right half-plane, only the axis and a margin
+        ax.set_xlim(right=lt)
+
+
+def _few_ticks(ax) -> None:
+    """At most five ticks on the x axis: the values of a parameter (0.0225, 0.025, ...) do not overlap."""
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=4, min_n_ticks=3))
 
 
 def plot_pole_cloud(columns, problem, path) -> Path:
@@ -86,6 +95,7 @@ def plot_histograms(columns, path, problem=None) -> Path:
         x = x[np.isfinite(x)]
         if x.size:
             ax.hist(x, bins=min(60, max(5, int(np.sqrt(x.size)))), color="C0", alpha=0.8)
+        _few_ticks(ax)
         ax.set_xlabel(label + (f" ({x.size} defined)" if key == "overshoot_pct" else ""), fontsize=8)
         ax.set_ylabel("samples")
     title = f"Linear analysis of the {int(valid.sum())} valid samples"
@@ -169,6 +179,7 @@ def plot_stability_vs_parameters(columns, problem, path, *, top: int = 3, bins: 
         _binned_probability(ax, x, stable, valid, edges, k, "C0", "P(stable | valid)")
         _binned_probability(ax, x, ~valid, np.ones_like(valid), edges, k, "C3", "fraction invalid")
         ax.set_ylim(-0.02, 1.02)
+        _few_ticks(ax)
         ax.set_xlabel(_name(item), fontsize=8)
         ax.set_ylabel("probability")
     axes[0, 0].legend(fontsize=6, loc="center left", frameon=False)
@@ -176,6 +187,22 @@ def plot_stability_vs_parameters(columns, problem, path, *, top: int = 3, bins: 
     fig.suptitle(f"Stability of the valid samples ({nv}) and validity ({n} samples) per bin of the most influential "
                  f"parameters{_linear_note(problem)}", fontsize=9)
     return save_figure(fig, path)
+
+
+def _constant_outcome(columns, outcome) -> str:
+    """Why an outcome has no rank correlation, in words: its one value over the samples it is judged on (too
+    few of them, or all alike)."""
+    among = np.ones(len(columns["valid"]), dtype=bool) if OUTCOMES[outcome][0] == "all" else \
+        np.asarray(columns["valid"], dtype=bool)
+    v = np.asarray(columns[outcome], dtype=float)[among]
+    v = v[np.isfinite(v)]
+    if v.size < 4:
+        return f"{v.size} sample(s) with a value\n(4 are needed)"
+    if outcome == "valid":
+        return f"{'every' if v[0] else 'no'} sample is valid\n({int(v.sum())} of {v.size})"
+    if outcome == "nl_diverged":
+        return f"{'every' if v[0] else 'no'} run diverged\n({v.size} valid runs)"
+    return f"the same value {v[0]:.4g}\nin all {v.size} samples"
 
 
 def plot_influence(columns, problem, path) -> Path:
@@ -190,8 +217,9 @@ def plot_influence(columns, problem, path) -> Path:
     for ax, o in zip(axes[0], outcomes):
         by = {d["parameter"]: d for d in influence(columns, problem.uncertainty.paths, o)}
         if all(by[p]["spearman"] is None for p in order):
-            ax.text(0.0, 0.5 * (len(order) - 1), "undefined:\nthe outcome is constant\n(e.g. no run diverged)",
-                    fontsize=7, ha="center", va="center", color="0.35")
+            ax.text(0.0, 0.5 * (len(order) - 1), "undefined:\n" + _constant_outcome(columns, o),
+                    fontsize=7, ha="center", va="center", color="0.35",
+                    bbox={"facecolor": "white", "edgecolor": "none", "pad": 2.0})
         for i, p in enumerate(order):
             d = by[p]
             if d["spearman"] is None:
@@ -281,6 +309,7 @@ def plot_divergence_vs_parameters(columns, problem, path, *, top: int = 3, bins:
                     med.append(float(np.median(frac[sel])))
             ax.plot(mid, med, "o-", color=colour, ms=3, lw=1.2, label=f"median fraction of time {label}")
         ax.set_ylabel("fraction of the run [-]")
+        _few_ticks(ax)
         ax.set_xlabel(_name(item), fontsize=8)
     axes[0, 0].legend(fontsize=6, loc="best", frameon=False)
     axes[1, 0].legend(fontsize=6, loc="best", frameon=False)
