@@ -320,6 +320,7 @@ def test_place_uses_the_configured_poles():
 
 # -- Dask ---------------------------------------------------------------------------------------
 
+@pytest.mark.distributed
 def test_unreachable_scheduler_fails_before_work(dk_problem, tmp_path):
     pytest.importorskip("distributed")
     with pytest.raises(ValueError, match="did not answer"):
@@ -327,6 +328,7 @@ def test_unreachable_scheduler_fails_before_work(dk_problem, tmp_path):
     assert not (tmp_path / "x").exists()  # no work, no files
 
 
+@pytest.mark.distributed
 def test_dask_local_cluster_identical(dk_problem, reference_run):
     pytest.importorskip("distributed")
     res = run_montecarlo(dk_problem, 60, 9, workers=2, chunk_size=13, progress=_quiet(60))

@@ -134,6 +134,7 @@ def test_fresh_run_over_a_previous_one_reports_its_counts(dk_linear, tmp_path):
     assert not (out / STAGING).exists()
 
 
+@pytest.mark.distributed
 def test_run_on_a_dask_scheduler_equals_the_in_process_run(dk_linear):
     distributed = pytest.importorskip("distributed")
     ref = run_montecarlo(dk_linear, 3, 7, chunk_size=2)

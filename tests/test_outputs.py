@@ -270,6 +270,7 @@ def test_output_folder_identity_includes_the_options(tmp_path):
     OutputFolder(tmp_path / "x", "simulate", EXAMPLES / "dk2003.toml", {"t_end": 1.0}).check()
 
 
+@pytest.mark.distributed
 def test_ctrl_c_on_a_dask_run_is_one_line(tmp_path):
     """SIGINT to the whole process group (a Ctrl-C in a terminal): the workers ignore it, the command says so on
     one line, keeps its chunks and exits 130 (it printed 71 lines of tracebacks)."""
