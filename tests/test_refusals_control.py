@@ -761,3 +761,20 @@ MODEL = [
 @pytest.mark.parametrize("call, exc, message", MODEL)
 def test_model(call, exc, message):
     check_refusal(call, exc, message)
+
+
+def test_a_gain_file_with_the_old_key_k_is_refused():
+    # the gain file's key is gain (README); the undocumented alias "K" of an earlier release is gone
+    with pytest.raises(ValueError) as err:
+        controller_from_data({"K": [[0.0, 1.0], [1.0, 0.0]], "feedback_states": ["w", "q"]}, paper_lm(), "k.toml")
+    assert str(err.value) == ("controller file 'k.toml' needs gain = [[...], ...] and feedback_states = [...] (or "
+                              "a gain schedule: speeds, sigmas, gains)")
+
+
+def test_the_previous_releases_aliases_are_gone():
+    from supercav.jobs.simulate import SimJob
+    from supercav.simulate.metrics import StepInfo
+
+    for name in ("rise_time_s", "settling_time_s", "overshoot_pct", "dc_gain"):
+        assert not hasattr(StepInfo, name), name
+    assert not hasattr(SimJob, "design")

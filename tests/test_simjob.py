@@ -251,8 +251,8 @@ def test_simulate_with_a_schedule_file(tmp_path, capsys, dk_schedule):
     job = run_simulation(cfg.vehicle, cfg.op, cfg.design, cfg.simulation, cfg.actuators, schedule=dk_schedule)
     idx = [job.linear.state_names.index(s) for s in dk_schedule.feedback_states]
     # at the operating point (75 m/s, sigma 0.03: a grid speed, mid-cell sigma) the gain is the schedule's there
-    assert np.array_equal(job.design.K[:, idx], dk_schedule.gain_at(75.0, 0.03)[0])
-    assert job.result.message == "completed" and np.all(job.design.poles.real < 0)
+    assert np.array_equal(job.controller.K[:, idx], dk_schedule.gain_at(75.0, 0.03)[0])
+    assert job.result.message == "completed" and np.all(job.controller.poles.real < 0)
     assert main(["simulate", str(cfg_path), "--out", str(tmp_path / "o")]) == 0
     assert "controller schedule" in capsys.readouterr().out
 

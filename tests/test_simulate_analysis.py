@@ -48,9 +48,9 @@ def test_first_crossing_times_of_fig1():
 def test_first_order_metrics_by_hand():
     t = np.linspace(0, 10, 100001)
     m = step_info(t, 1 - np.exp(-t), 1.0)
-    assert m.rise_time_s == pytest.approx(math.log(9), abs=1e-4)  # t90 - t10 = ln 10 - ln(10/9) = ln 9; grid 1e-4 s
-    assert m.settling_time_s == pytest.approx(math.log(50), abs=1e-4)  # e^-t = 0.02
-    assert m.overshoot_pct == 0.0
+    assert m.rise_time == pytest.approx(math.log(9), abs=1e-4)  # t90 - t10 = ln 10 - ln(10/9) = ln 9; grid 1e-4 s
+    assert m.settling_time == pytest.approx(math.log(50), abs=1e-4)  # e^-t = 0.02
+    assert m.overshoot == 0.0
 
 
 def test_second_order_overshoot_by_hand():
@@ -59,13 +59,13 @@ def test_second_order_overshoot_by_hand():
     t = np.linspace(0, 20, 200001)
     y = 1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t))
     m = step_info(t, y, 1.0)
-    assert m.overshoot_pct == pytest.approx(100 * math.exp(-z * math.pi / math.sqrt(1 - z * z)), rel=1e-6)
+    assert m.overshoot == pytest.approx(100 * math.exp(-z * math.pi / math.sqrt(1 - z * z)), rel=1e-6)
 
 
 def test_zero_dc_gain_has_no_metrics():
     t = np.linspace(0, 5, 501)
     m = step_info(t, t * np.exp(-t), 0.0)
-    assert m.rise_time_s is None and m.settling_time_s is None and "undefined" in m.note
+    assert m.rise_time is None and m.settling_time is None and "undefined" in m.note
 
 
 def test_closed_loop_steps_of_fig2():
@@ -90,8 +90,8 @@ def test_closed_loop_steps_of_fig2():
             last = len(t) - 1 - int(np.argmax((np.abs(yn - 1) > 0.02)[::-1]))  # last sample outside +-2 %
             settle = cross(last + 1, 1.02 if yn[last] > 1 else 0.98)
             # samples 4e-9 s apart, linear interpolation: error ~ dt^2 |y''/y'| ~ 1e-13 s on times ~1e-4 s
-            assert m.rise_time_s == pytest.approx(rise, rel=1e-7), (s, i)
-            assert m.settling_time_s == pytest.approx(settle, rel=1e-7), (s, i)
+            assert m.rise_time == pytest.approx(rise, rel=1e-7), (s, i)
+            assert m.settling_time == pytest.approx(settle, rel=1e-7), (s, i)
             assert m.overshoot == pytest.approx(100 * (yn.max() - 1), rel=1e-7), (s, i)  # sampled max: ~1e-10
         else:  # a steady state small beside the transient: percentages of it are undefined, and said so
             assert m.overshoot is None and "steady state below" in m.note

@@ -55,7 +55,7 @@ from supercav.hydro.surface import (SurfaceForce, linear_surface_force, linear_s
 from supercav.vehicle import OperatingPoint, Vehicle
 
 __all__ = ["STATE_NAMES", "CONSTANT_SPEED_STATES", "INPUT_NAMES", "PitchModel", "Evaluation", "rigid_body_rates",
-           "gravity_components", "take_samples", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
+           "gravity_components", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
 
 #: States of the ``speed = "dynamic"`` model (the paper's full pitch plane).
 STATE_NAMES = ("u", "w", "q", "theta", "z")

@@ -320,10 +320,10 @@ def controller_from_data(data: dict, lm, source: str = "controller file") -> Con
         return _finish("schedule", lm, sched.feedback_states, sched.gain_at(op.speed, op.sigma)[0],
                        f"gain schedule read from {p} ({len(sched.speeds)} x {len(sched.sigmas)} grid)",
                        schedule=sched)
-    if "gain" not in data and "K" not in data:
+    if "gain" not in data:
         raise ValueError(f"controller file {str(p)!r} needs gain = [[...], ...] and feedback_states = [...]"
                          " (or a gain schedule: speeds, sigmas, gains)")
-    g = data.get("gain", data.get("K"))
+    g = data["gain"]
     fb = data.get("feedback_states")
     if not isinstance(fb, list) or not all(isinstance(s, str) for s in fb) or not fb:
         raise ValueError(f"controller file {str(p)!r}: feedback_states must be a list of state names")

@@ -96,8 +96,8 @@ def plot_closed_loop(cl: ClosedLoopSteps, path, *, title: str | None = None) -> 
             ax.plot(r.t * scale, r.x[:, i], color="C0", lw=1.4, label="response")
             ax.axhline(cl.dc_gain[i, j], color="0.4", lw=0.8, ls="--", label="DC gain")
             m = cl.metrics[(s, inp)]
-            if m.settling_time_s is not None:
-                ax.axvline(m.settling_time_s * scale, color="C2", lw=0.8, ls=":", label="2 % settling time")
+            if m.settling_time is not None:
+                ax.axvline(m.settling_time * scale, color="C2", lw=0.8, ls=":", label="2 % settling time")
             if i == 0:
                 ax.set_title(f"unit step of {_LABELS.get(inp, inp)} [rad]", fontsize=9)
             if i == len(states) - 1:

@@ -60,8 +60,8 @@ def _step_block(steps) -> dict:
 
     return {
         "rows": list(states), "columns": inputs, "unit": "per rad of the input step",
-        "dc_gain": steps.dc_gain, "rise_time_s": grid("rise_time_s"), "overshoot_pct": grid("overshoot_pct"),
-        "settling_time_s": grid("settling_time_s"), "closed_loop_poles": steps.poles,
+        "dc_gain": steps.dc_gain, "rise_time_s": grid("rise_time"), "overshoot_pct": grid("overshoot"),
+        "settling_time_s": grid("settling_time"), "closed_loop_poles": steps.poles,
         "t_end_s": steps.t_end,
     }
 
@@ -173,14 +173,14 @@ def _step_table(steps, lines: list[str]) -> None:
     lines.append("|---|---|---|---|---|")
     notes = []
     for (s, i), m in steps.metrics.items():
-        rt = None if m.rise_time_s is None else m.rise_time_s * scale
-        st = None if m.settling_time_s is None else m.settling_time_s * scale
-        over = _g(m.overshoot_pct, 4)
-        if m.overshoot_pct is None or not np.isfinite(m.overshoot_pct):
+        rt = None if m.rise_time is None else m.rise_time * scale
+        st = None if m.settling_time is None else m.settling_time * scale
+        over = _g(m.overshoot, 4)
+        if m.overshoot is None or not np.isfinite(m.overshoot):
             # undefined (a steady state near zero relative to the peak): the peak is the metric to read
             notes.append(f"{s} / {i}: {m.note}" if m.note else f"{s} / {i}: overshoot undefined")
             over = f"undefined (peak {m.peak:.4g} at {m.peak_time * scale:.4g} {unit}) [{len(notes)}]"
-        lines.append(f"| {s} / {i} | {m.dc_gain:.5g} | {_g(rt, 4)} | {over} | {_g(st, 4)} |")
+        lines.append(f"| {s} / {i} | {m.steady_state:.5g} | {_g(rt, 4)} | {over} | {_g(st, 4)} |")
     if notes:
         lines.append("")
         lines += [f"[{k}] {n}." for k, n in enumerate(notes, 1)]

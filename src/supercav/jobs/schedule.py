@@ -31,7 +31,7 @@ __all__ = ["RampCheck", "ramp_check", "RAMP_LAMBDA_DT", "RAMP_MAX_STEPS", "Sched
            "run_schedule", "grid_warnings"]
 
 #: ``|lambda| dt`` of the fastest closed-loop pole along the ramp for the default RK4 step
-#: (as :data:`supercav.montecarlo.nonlinear.RK4_LAMBDA_DT`, a little finer: each piece restarts).
+#: (as :data:`supercav.simulate.closedloop.RK4_LAMBDA_DT`, a little finer: each piece restarts).
 RAMP_LAMBDA_DT = 0.2
 
 #: Most RK4 steps of one ramp run.  A step of the ramp's scalar integrator costs about 0.3 ms

@@ -189,11 +189,6 @@ class SimJob:
     warnings: tuple = ()
     variant: VariantCheck | None = None
 
-    @property
-    def design(self) -> Controller:
-        """The controller (the name of the previous release)."""
-        return self.controller
-
 
 def contact_poles(tp: TrimPoint, lm_model, K) -> np.ndarray:
     """Closed-loop eigenvalues with the tail planing (a state of immersion :data:`CONTACT_IMMERSION`).

@@ -32,8 +32,7 @@ from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, 
                                           default_step, linear_state_feedback, simulate_closed_loop, step_nodes)
 from supercav.uncertainty import ACTUATOR_INPUTS, actuator_target, is_actuator_path
 
-__all__ = ["NonlinearSpec", "run_batch", "NONLINEAR_COLUMNS", "rk4_dt", "RK4_LAMBDA_DT", "EVENT_TOL", "DT_GROWTH",
-           "DT_MAX_FACTOR", "HOLD_STEPS"]
+__all__ = ["NonlinearSpec", "run_batch", "NONLINEAR_COLUMNS", "rk4_dt", "EVENT_TOL"]
 
 
 #: Per-sample outputs of the nonlinear run (table columns).

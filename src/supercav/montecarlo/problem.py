@@ -18,7 +18,8 @@ import numpy as np
 from supercav._validate import brief
 from supercav.control.design import Controller
 from supercav.eom import INPUT_NAMES
-from supercav.montecarlo.nonlinear import DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, NONLINEAR_COLUMNS
+from supercav.montecarlo.nonlinear import NONLINEAR_COLUMNS
+from supercav.simulate.closedloop import DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS
 from supercav.simulate.metrics import EXACT_SAMPLES
 from supercav.uncertainty import SAMPLERS, UncertaintySpec, is_actuator_path, nominal_value
 

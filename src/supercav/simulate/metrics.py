@@ -86,23 +86,6 @@ class StepInfo:
     peak_time: object
     note: object = ""
 
-    # names of the previous release's step metrics
-    @property
-    def rise_time_s(self):
-        return self.rise_time
-
-    @property
-    def settling_time_s(self):
-        return self.settling_time
-
-    @property
-    def overshoot_pct(self):
-        return self.overshoot
-
-    @property
-    def dc_gain(self):
-        return self.steady_state
-
 
 def _interp_cross(t, y, k, level):
     """Rows: time where y crosses ``level`` between samples k-1 and k (linear), t[0] at k = 0."""
