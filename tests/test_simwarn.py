@@ -363,6 +363,21 @@ def test_time_histories_show_the_force_model_range_when_left(figures):
     assert any(np.allclose(line.get_ydata(), 45.0) for line in panel.lines)
 
 
+def test_time_histories_without_planing_have_no_planing_panel_and_a_time_axis_per_column(figures):
+    job = _job("paper", "place", t_end=0.01)
+    for planing, n_panels in ((False, 6), (True, 7)):  # u, w, q, theta, z, deflections (+ planing)
+        plotting.plot_time_histories(job.result, "f.png", planing=planing)
+        fig = figures[-1]
+        shown = [ax for ax in fig.axes if ax.get_visible()]
+        assert len(shown) == n_panels
+        assert ("planing force [N]" in [ax.get_ylabel() for ax in shown]) is planing
+        # every column ends in a panel with the time axis, its tick labels drawn
+        for col in (0, 1):
+            low = [ax for ax in shown if ax.get_subplotspec().colspan.start == col][-1]
+            assert low.get_xlabel() == "t [s]"
+            assert all(t.get_visible() for t in low.get_xticklabels()) and low.get_xticklabels()
+
+
 def test_the_step_check_compares_runs_inside_their_model_only():
     # the hardware case "ideal, sampled at 1000 Hz" leaves its model at 1.98 ms (delta_f beyond 45 deg) at
     # dt and at dt/2; its chaotic tail differs by tens of percent between the steps and is not compared

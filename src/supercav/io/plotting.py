@@ -118,10 +118,12 @@ _STATE_AXIS = {"z": ("depth z [m]", 1.0), "theta": (r"$\theta$ [deg]", 180 / np.
                "q": ("q [deg/s]", 180 / np.pi), "u": ("u [m/s]", 1.0)}
 
 
-def plot_time_histories(result, path, *, title: str | None = None) -> Path:
-    """States, deflections (commanded dashed, actual solid) and planing force of a closed-loop run."""
+def plot_time_histories(result, path, *, title: str | None = None, planing: bool = True) -> Path:
+    """States, deflections (commanded dashed, actual solid) and planing force of a closed-loop run.
+
+    ``planing=False`` (a model without a planing force) leaves out the planing panel, which would be zero."""
     names = list(result.state_names)
-    has_planing = "planing_force_N" in result.outputs
+    has_planing = planing and "planing_force_N" in result.outputs
     panels = names + ["deflections"] + (["planing"] if has_planing else [])
     ncol = 2
     nrow = (len(panels) + 1) // 2
@@ -151,8 +153,10 @@ def plot_time_histories(result, path, *, title: str | None = None) -> Path:
             ax.set_ylabel(label)
     for ax in axes.flat[len(panels):]:
         ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
+    for c in range(ncol):  # the time axis under the lowest panel of each column (above an empty slot too)
+        low = max(r for r in range(nrow) if r * ncol + c < len(panels))
+        axes[low, c].set_xlabel("t [s]")
+        axes[low, c].tick_params(axis="x", labelbottom=True)
     if title is None:
         title = "Closed-loop simulation"
         if result.stopped:
