@@ -286,3 +286,26 @@ def test_simulate_flies_a_schedule_file_from_the_command_line(tmp_path, capsys):
     assert main(["simulate", str(EXAMPLES / "dk2003_montecarlo.toml"), "--controller", "schedule",
                  "--out", str(tmp_path / "sim2")]) == 2  # no schedule file: one line, exit 2
     assert "--schedule FILE" in capsys.readouterr().err
+
+
+def test_schedule_figures_have_one_legend_below_the_panels(monkeypatch):
+    # the legends were drawn inside a panel: over the data (schedule_gains) and naming the held gain's dashed
+    # line in the speed panel, where only the scheduling speed is drawn (schedule_ramp)
+    from supercav.io import report_schedule
+    from supercav.jobs.schedule import run_schedule
+
+    kept = []
+    monkeypatch.setattr(report_schedule, "save_figure", lambda fig, path: kept.append(fig) or Path(path))
+    cfg = load_config(EXAMPLES / "dk2003.toml")
+    job = run_schedule(cfg, [70.0, 80.0], [0.03], ramp=(72.0, 78.0, 0.05), segments=3)
+    report_schedule.plot_schedule_gains(job, "g.png")
+    report_schedule.plot_ramp(job, "r.png")
+    gains, ramp = kept
+    for fig in (gains, ramp):
+        assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
+    assert [t.get_text() for t in gains.legends[0].get_texts()] == [
+        "sigma 0.03", "along the ramp (sigma 0.03)"]
+    assert [t.get_text() for t in ramp.legends[0].get_texts()] == [
+        "scheduled gain", "gain held at 72 m/s", "delta_c", "delta_f"]
+    speed = ramp.axes[0]
+    assert speed.get_ylabel() == "scheduling speed [m/s]" and len(speed.get_lines()) == 1

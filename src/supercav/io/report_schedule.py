@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from matplotlib.lines import Line2D
 
 from supercav.io.config import dumps_schedule
 from supercav._atomic import output_folder
@@ -143,7 +144,10 @@ def plot_schedule_gains(job, path) -> Path:
             ax.tick_params(labelsize=7)
     for ax in axes[-1]:
         ax.set_xlabel(xlabel, fontsize=8)
-    axes[0, 0].legend(fontsize=6, frameon=False, loc="best")
+    # one legend for the figure, below the panels: every panel draws the same lines, and a legend inside a
+    # panel covers its data
+    h, lab = axes[0, 0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="outside lower center", ncol=min(len(lab), 4), fontsize=7, frameon=False)
     fig.suptitle(f"Gain schedule ({job.result.controller}) on {len(s.speeds)} x {len(s.sigmas)} points", fontsize=10)
     return save_figure(fig, path)
 
@@ -176,7 +180,8 @@ def plot_ramp(job, path) -> Path:
                 continue
             t, dev, speed = ramp_deviation(run)
             if panel == "speed":
-                ax.plot(t, speed, ls, color="k", lw=1.0, label=label)
+                if ls == "-":  # the same speed for both runs: drawn once
+                    ax.plot(t, speed, "-", color="k", lw=1.0)
                 ax.set_ylabel("scheduling speed [m/s]", fontsize=8)
             elif panel == "deflections":
                 for j, inp in enumerate(run.response.input_names):
@@ -197,8 +202,10 @@ def plot_ramp(job, path) -> Path:
             low = min((float(np.min(p)) for p in pos if p.size), default=top)
             if top > 0:
                 ax.set_ylim(bottom=max(top * 1e-12, 0.3 * low), top=top * 3)
-    axes.flat[0].legend(fontsize=6, frameon=False, loc="best")
-    axes.flat[len(panels) - 1].legend(fontsize=6, frameon=False, loc="best")
+    # one legend below the panels: the line styles (the two gains) and the colours of the deflections
+    keys = [Line2D([], [], color="0.3", ls=ls, lw=1.0, label=label) for run, ls, label in runs if run is not None]
+    keys += [Line2D([], [], color=f"C{j}", lw=1.0, label=inp) for j, inp in enumerate(rc.response.input_names)]
+    fig.legend(handles=keys, loc="outside lower center", ncol=len(keys), fontsize=7, frameon=False)
     for ax in axes.flat[len(panels):]:
         ax.set_visible(False)
     for ax in axes[-1]:
