@@ -378,6 +378,26 @@ def test_time_histories_without_planing_have_no_planing_panel_and_a_time_axis_pe
             assert all(t.get_visible() for t in low.get_xticklabels()) and low.get_xticklabels()
 
 
+def test_one_divergence_time_in_the_run_line_the_report_and_both_figures(tmp_path, capsys, figures):
+    # the open-loop paper vehicle: |w| passes its bound 0.2 u0 between two steps; the run line and the time
+    # histories gave the stop time (the next step), the side view and the report the crossing
+    from supercav.jobs.runcheck import divergence
+
+    job = _job("paper", "none")
+    t_div, state, bound = divergence(job.result, job.trim.model.bounds())
+    assert state == "w" and bound == pytest.approx(0.2 * 124.0) and t_div < float(job.result.t_stop)
+    plotting.plot_time_histories(job.result, "f.png", bounds=job.trim.model.bounds())
+    plotting.plot_side_view(job.trim.model, job.result, [0.0, float(job.result.t[-1])], "s.png")
+    for fig in figures:
+        assert f"diverged at t = {t_div:.4g} s" in fig._suptitle.get_text()
+    assert main(["simulate", str(_paper_gust_file(tmp_path)), "--controller", "none", "--t-end", "0.2",
+                 "--out", str(tmp_path / "o")]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("run: "))
+    d = json.loads((tmp_path / "o" / "results.json").read_text())["simulation"]["divergence"]
+    assert line.startswith(f"run: diverged at t = {d['t_s']:.5g} s (|w| passed its bound 24.8); stopped at t = ")
+    assert f"diverged at t = {d['t_s']:.5g} s (|w| passed the bound 24.8" in (tmp_path / "o" / "report.md").read_text()
+
+
 def test_the_step_check_compares_runs_inside_their_model_only():
     # the hardware case "ideal, sampled at 1000 Hz" leaves its model at 1.98 ms (delta_f beyond 45 deg) at
     # dt and at dt/2; its chaotic tail differs by tens of percent between the steps and is not compared

@@ -239,7 +239,7 @@ def _cmd_simulate(args) -> int:
 
     from supercav.io.config import load_config, load_schedule
     from supercav.io.report_simulate import write_simulation
-    from supercav.jobs.runcheck import run_outcome
+    from supercav.jobs.runcheck import divergence, run_outcome
     from supercav.jobs.simulate import SimulationWarning, run_simulation
     with OutputFolder(out, "simulate", args.config, options, force=args.force) as folder:
         cfg = load_config(args.config)
@@ -274,6 +274,11 @@ def _cmd_simulate(args) -> int:
     what = run_outcome(job.result.stopped, left)
     run_text = (f"left its model at t = {left:.4g} s (not physical after that: see the warning)"
                 if what == "left its model" else job.result.message)
+    if what == "diverged":  # dated where a state passed its bound, as in the report and the figures
+        div = divergence(job.result, job.trim.model.bounds())
+        run_text = (f"diverged at t = {div[0]:.5g} s" + (f" (|{div[1]}| passed its bound {div[2]:.4g})" if div[1]
+                                                         else f" ({job.result.message})")
+                    + f"; stopped at t = {float(job.result.t_stop):.5g} s")
     print(f"run: {run_text}; step {job.step.dt:.3g} s ({job.step.reason}); "
           f"{len(job.result.events.get('switching', ()))} contact switchings")
     if job.check is not None:

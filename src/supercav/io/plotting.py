@@ -118,10 +118,12 @@ _STATE_AXIS = {"z": ("depth z [m]", 1.0), "theta": (r"$\theta$ [deg]", 180 / np.
                "q": ("q [deg/s]", 180 / np.pi), "u": ("u [m/s]", 1.0)}
 
 
-def plot_time_histories(result, path, *, title: str | None = None, planing: bool = True) -> Path:
+def plot_time_histories(result, path, *, title: str | None = None, planing: bool = True, bounds=None) -> Path:
     """States, deflections (commanded dashed, actual solid) and planing force of a closed-loop run.
 
-    ``planing=False`` (a model without a planing force) leaves out the planing panel, which would be zero."""
+    ``planing=False`` (a model without a planing force) leaves out the planing panel, which would be zero;
+    ``bounds`` (the model's divergence bounds) dates a divergence where a state passed its bound, as the side
+    view and the report do (without them: the stop time, one step later)."""
     names = list(result.state_names)
     has_planing = planing and "planing_force_N" in result.outputs
     panels = names + ["deflections"] + (["planing"] if has_planing else [])
@@ -160,7 +162,9 @@ def plot_time_histories(result, path, *, title: str | None = None, planing: bool
     if title is None:
         title = "Closed-loop simulation"
         if result.stopped:
-            title += f" (diverged: stopped at t = {float(result.t_stop):.4g} s)"
+            div = divergence(result, bounds) if bounds is not None else None
+            title += (f" (diverged at t = {div[0]:.4g} s" + (f": |{div[1]}| passed its bound)" if div[1] else ")")
+                      if div is not None else f" (diverged: stopped at t = {float(result.t_stop):.4g} s)")
         if beyond:
             title += f"\ndeflections beyond the +-{np.degrees(MAX_DEFLECTION):g} deg of the force model"
     fig.suptitle(title, fontsize=10)

@@ -316,6 +316,7 @@ def write_simulation(job, out_dir) -> dict:
             "results": atomic_write_text(out / "results.json", json.dumps(res, indent=2, allow_nan=False) + "\n"),
             "report": atomic_write_text(out / "report.md", simulation_markdown(job, res)),
             "time_histories": plot_time_histories(job.result, out / "time_histories.png",
-                                                  planing=job.trim.model.vehicle.components.planing != "none"),
+                                                  planing=job.trim.model.vehicle.components.planing != "none",
+                                                  bounds=job.trim.model.bounds()),
             "side_view": plot_side_view(job.trim.model, job.result, snapshot_times(job), out / "side_view.png"),
         }
