@@ -24,6 +24,7 @@ from supercav._validate import brief
 from supercav.limits import MAX_T_END_S, T_END_REASON
 from supercav.io.cli_exit import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED,
                                   MAX_ERROR_LINE, run_command, say as _say, sigterm_as_interrupt)
+from supercav.io.files import check_config_readable
 from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, check_output_file, out_folder
 
 __all__ = ["main", "build_parser", "normalize_argv", "EXIT_OK", "EXIT_INTERNAL", "EXIT_BAD_INPUT",
@@ -111,15 +112,8 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
-def _config_readable(path) -> None:
-    """Refuse a configuration file that cannot be read before the model is imported (a second of start-up)."""
-    from supercav.io.files import read_text
-
-    read_text(path, "configuration")
-
-
 def _cmd_analyze(args) -> int:
-    _config_readable(args.config)
+    check_config_readable(args.config)
     out = out_folder(args.out, "analyze", args.config)
     OutputFolder(out, "analyze", args.config, force=args.force).check()
 
@@ -167,7 +161,7 @@ def _cmd_identify(args) -> int:
     if args.json is not None:
         check_output_file(args.json, force=args.force, flag="--json", kind_key="cavitator_reading")
     if args.config:
-        _config_readable(args.config)
+        check_config_readable(args.config)
 
     from supercav.io.files import atomic_write_text
     from supercav.io.report import jsonable
@@ -231,7 +225,7 @@ def _cmd_simulate(args) -> int:
     import warnings
 
     check_flag("--t-end", args.t_end, 0.0, MAX_T_END_S, "s", T_END_REASON)
-    _config_readable(args.config)
+    check_config_readable(args.config)
     out = out_folder(args.out, "simulate", args.config)
     options = {"controller": args.controller, "t_end": args.t_end, "schedule": args.schedule,
                "check_step": args.check_step}

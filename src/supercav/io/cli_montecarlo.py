@@ -22,6 +22,7 @@ from supercav._atomic import output_set
 from supercav._progress import Progress
 from supercav._validate import brief
 from supercav.limits import MAX_CHUNK_SIZE, MAX_SAMPLES, MAX_SPEED_M_S, MAX_T_END_S, MAX_WORKERS, SPEED_REASON
+from supercav.io.files import check_config_readable
 from supercav.io.outputs import DEFAULT_ROOT, OutputFolder, out_folder
 
 import numpy as np
@@ -188,9 +189,7 @@ def cmd_montecarlo(args) -> int:
                              f"{flag} must be an integer in [1, {hi}], got {brief(v)}")
     if args.seed is None or args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {brief(args.seed)}")
-    from supercav.io.files import read_text
-
-    read_text(args.config, "configuration")  # before the model is imported (a second of start-up)
+    check_config_readable(args.config)  # before the model is imported (a second of start-up)
     force = getattr(args, "force", False)
     if force and args.resume:
         raise ValueError("--resume and --force contradict each other: --resume completes the run in --out, "
@@ -318,9 +317,7 @@ def cmd_schedule(args) -> int:
     if nseg is not None and not 1 <= nseg <= 100_000:
         raise ValueError(f"--ramp-segments must be >= 1 and <= 100000 (constant-speed pieces, each trimmed and "
                          f"designed), got {brief(nseg)}")
-    from supercav.io.files import read_text
-
-    read_text(args.config, "configuration")  # before the model is imported (a second of start-up)
+    check_config_readable(args.config)  # before the model is imported (a second of start-up)
     from supercav.io.config import load_config
     from supercav.io.report_schedule import write_schedule
     from supercav.jobs.schedule import run_schedule

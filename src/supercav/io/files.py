@@ -22,6 +22,12 @@ def read_text(path, what: str) -> str:
         raise ValueError(f"cannot read {what} {str(p)!r}: not UTF-8 text (byte {exc.start})") from None
 
 
+def check_config_readable(path) -> None:
+    """Refuse a configuration file that cannot be read (one line naming it), before a command imports the
+    model: a missing or unreadable file is refused in a fraction of a second."""
+    read_text(path, "configuration")
+
+
 def read_data(path, what: str) -> dict:
     """A JSON (``.json``) or TOML (anything else) file as a dict; a ValueError naming it when invalid."""
     p = Path(path)
