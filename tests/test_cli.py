@@ -175,7 +175,7 @@ def test_internal_error_is_exit_1_and_debug_shows_the_traceback(tmp_path, monkey
     def bug(cfg):
         return 1 * None  # a TypeError inside the computation: a bug, not bad input
 
-    monkeypatch.setattr(job, "analyze", bug)
+    monkeypatch.setattr(job, "run_analysis", bug)
     assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "internal error (TypeError: unsupported operand" in err and "--debug" in err
@@ -190,7 +190,7 @@ def test_a_library_valueerror_is_internal_too(tmp_path, monkeypatch, capsys):
 
     import numpy as np
 
-    monkeypatch.setattr(job, "analyze", lambda cfg: np.linspace(0.0, 1.0, -1))  # raised inside numpy
+    monkeypatch.setattr(job, "run_analysis", lambda cfg: np.linspace(0.0, 1.0, -1))  # raised inside numpy
     assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 1
     assert "internal error (ValueError raised inside numpy" in capsys.readouterr().err
 
@@ -250,7 +250,7 @@ def test_ctrl_c_is_one_line_and_130(monkeypatch, capsys, tmp_path):
     def interrupted(cfg):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(job, "analyze", interrupted)
+    monkeypatch.setattr(job, "run_analysis", interrupted)
     assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 130
     assert capsys.readouterr().err == "supercav: interrupted\n"
 
@@ -266,7 +266,7 @@ def test_warnings_are_one_line(monkeypatch, capsys, tmp_path):
         warnings.warn("first line\nsecond line", RuntimeWarning)
         load_config("/nonexistent/c.toml")  # a check of supercav: bad input
 
-    monkeypatch.setattr(job, "analyze", warns)
+    monkeypatch.setattr(job, "run_analysis", warns)
     assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.splitlines()
     assert err[0] == "supercav: warning: first line" and err[1].startswith("supercav: error: cannot read") and len(err) == 2
@@ -321,7 +321,7 @@ def test_a_huge_error_line_is_cut_in_its_middle(tmp_path, monkeypatch, capsys):
     def echoes(cfg):
         raise ValueError("[x].y must be a number, got " + "7" * 1_000_000 + " (allowed: 0 to 1)")
 
-    monkeypatch.setattr(job, "analyze", echoes)
+    monkeypatch.setattr(job, "run_analysis", echoes)
     assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 1  # raised in a test: "internal"
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and len(err) < MAX_ERROR_LINE + 300 and "characters cut" in err, len(err)

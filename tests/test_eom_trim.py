@@ -82,7 +82,7 @@ def test_physics_and_numerics_import_without_matplotlib():
         "import supercav, supercav.vehicle, supercav.hydro.cavity, supercav.hydro.surface, supercav.eom,"
         " supercav.trimming, supercav.linearization, supercav.control, supercav.simulate.linear, supercav.control.analysis,"
         " supercav.jobs.identify, supercav.io.config, supercav.jobs.reproduce\n"
-        "from supercav.jobs.reproduce import reproduce\n"
+        "from supercav.jobs.reproduce import run_reproduction\n"
         "print('ok')\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

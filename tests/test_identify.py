@@ -9,7 +9,7 @@ import pytest
 from reference import cao2011
 from supercav.eom import PitchModel
 from supercav.jobs import printed
-from supercav.jobs.identify import PAPER_A, PAPER_B, PrintedMatrix, agreeing_digits, identify, matrices_at
+from supercav.jobs.identify import PAPER_A, PAPER_B, PrintedMatrix, agreeing_digits, run_identification, matrices_at
 from supercav.linearization import PAPER_STATES, linearize
 from supercav.trimming import trim
 from supercav.vehicle import PAPER_IDENTIFIED, MassProperties
@@ -17,7 +17,7 @@ from supercav.vehicle import PAPER_IDENTIFIED, MassProperties
 
 @pytest.fixture(scope="module")
 def ident(paper):
-    return identify(*paper)
+    return run_identification(*paper)
 
 
 def test_preset_is_the_identified_parameter_set(ident):
@@ -70,23 +70,23 @@ def test_outlier_a22_is_what_the_identity_of_a_asks_for(ident):
 
 
 def test_the_trim_expansion_reaches_fewer_digits(paper):
-    at_trim = identify(*paper, at="trim", leave_out="none")
+    at_trim = run_identification(*paper, at="trim", leave_out="none")
     assert at_trim.best.at == "trim" and at_trim.outlier is None
     assert at_trim.n_full == 0  # every entry slightly off: the old result, spread over all eight
-    zero = identify(*paper, at="zero", leave_out="none")
+    zero = run_identification(*paper, at="zero", leave_out="none")
     assert zero.n_full == 2 and zero.best.rms < at_trim.best.rms
 
 
 def test_leave_out_a_named_entry(paper):
-    res = identify(*paper, at="zero", leave_out="A12")
+    res = run_identification(*paper, at="zero", leave_out="A12")
     assert res.best.left_out == "A12" and res.outlier["entry"] == "A12"
     assert not res.entries[1]["fitted"]
     # named by the user, not found by the search: not called an outlier
     assert res.outlier["asked"] is True
     with pytest.raises(ValueError, match="leave_out"):
-        identify(*paper, leave_out="C11")
+        run_identification(*paper, leave_out="C11")
     with pytest.raises(ValueError, match="at must be"):
-        identify(*paper, at="cruise")
+        run_identification(*paper, at="cruise")
 
 
 def test_own_trim_does_not_give_the_papers_matrices(ident, paper):
@@ -132,7 +132,7 @@ def test_identification_recovers_a_known_vehicle_exactly(paper):
     truth = dataclasses.replace(v, mass=MassProperties(8.0, 0.7, 1.05))
     lm = linearize(trim(PitchModel(truth, op)), states=PAPER_STATES)
     A, B = PrintedMatrix.from_values(lm.A), PrintedMatrix.from_values(lm.B)
-    res = identify(v, op, A, B)
+    res = run_identification(v, op, A, B)
     assert res.best.params["mass_kg"] == pytest.approx(8.0, rel=1e-7)  # optimiser tolerance
     assert res.best.params["pitch_inertia_kg_m2"] == pytest.approx(0.7, rel=1e-7)
     assert res.best.params["cg_station_m"] == pytest.approx(1.05, rel=1e-7)
@@ -162,9 +162,9 @@ def test_bad_printed_input(paper):
     with pytest.raises(ValueError, match="numbers"):
         PrintedMatrix([["1", "x"], ["2", "3"]])
     with pytest.raises(ValueError, match="2x2"):
-        identify(*paper, PrintedMatrix([["1", "2", "3"]]), PAPER_B)
+        run_identification(*paper, PrintedMatrix([["1", "2", "3"]]), PAPER_B)
     with pytest.raises(ValueError, match="zero"):
-        identify(*paper, PrintedMatrix([["0", "1"], ["1", "1"]]), PAPER_B)
+        run_identification(*paper, PrintedMatrix([["0", "1"], ["1", "1"]]), PAPER_B)
     assert PAPER_A.digits.tolist() == [[6, 6], [6, 5]]
 
 
@@ -179,7 +179,7 @@ def test_matrices_that_no_reading_fits_are_not_called_reproduced(paper):
     # B21 / B11 = 1.2 (the paper's ratio is 12.4, fixed by the fin and cavitator stations), so at least B21 misses
     A = PrintedMatrix([["-20", "150"], ["250", "-270"]])
     B = PrintedMatrix([["1200", "-640"], ["1500", "-780"]])
-    res = identify(*paper, A, B, at="zero", leave_out="none")
+    res = run_identification(*paper, A, B, at="zero", leave_out="none")
     assert not res.reproduces
     names = [m[0] for m in res.misses]
     by_name = {e["name"]: e["half_units"] for e in res.entries}

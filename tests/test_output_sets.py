@@ -12,7 +12,7 @@ import supercav.io.report as report
 from reference import cao2011
 from supercav._atomic import atomic_write_text, output_folder, output_set
 from supercav.io.config import dumps_config, load_config, loads_config
-from supercav.jobs.analyze import analyze
+from supercav.jobs.analyze import run_analysis
 from supercav.simulate.linear import first_crossing
 
 #: End-to-end through the command line, subprocesses or the shipped examples: the fast set is -m 'not slow'.
@@ -40,7 +40,7 @@ def test_output_set_renames_all_or_none(tmp_path):
 
 
 def test_a_plotting_failure_leaves_no_output_folder(tmp_path, monkeypatch):
-    an = analyze(load_config(EXAMPLES / "paper.toml"))
+    an = run_analysis(load_config(EXAMPLES / "paper.toml"))
 
     def broken(*args, **kwargs):
         raise OverflowError("cannot convert float infinity to integer")
@@ -72,7 +72,7 @@ def test_long_open_loop_window_writes_every_output(tmp_path):
     text = dumps_config(cfg)
     cfg = loads_config(text.replace(f"t_end = {cfg.analysis.open_loop_t_end!r}", "t_end = 3000.0", 1))
     assert cfg.analysis.open_loop_t_end == 3000.0
-    an = analyze(cfg)
+    an = run_analysis(cfg)
     assert an.open_loop.t_reach["w"] == pytest.approx(0.8434, rel=1e-3)
     paths = report.write_analysis(an, tmp_path / "out")
     assert all(p.exists() and p.stat().st_size > 0 for p in paths.values())

@@ -91,7 +91,7 @@ def test_out_is_checked_before_computing(tmp_path, monkeypatch, capsys):
     def never(*a, **k):
         raise AssertionError("computed before --out was checked")
 
-    monkeypatch.setattr(job, "analyze", never)
+    monkeypatch.setattr(job, "run_analysis", never)
     (tmp_path / "afile").write_text("x")
     assert main(["analyze", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "afile")]) == 2
     assert main(["analyze", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "afile" / "sub")]) == 2

@@ -22,7 +22,7 @@ from supercav.io.report_simulate import simulation_results
 from supercav.jobs import runcheck
 from supercav.jobs.hardware import hardware_study
 from reference import cao2011
-from supercav.jobs.reproduce import reproduce
+from supercav.jobs.reproduce import run_reproduction
 from supercav.jobs.simulate import SimulationWarning, run_simulation
 from supercav.simulate.closedloop import RK4_STABILITY, Actuator
 from supercav.trimming import MAX_TRIM_DEFLECTION
@@ -247,7 +247,7 @@ def test_the_tail_slap_limit_cycle_stays_inside_the_planing_formula():
 
 @pytest.fixture(scope="module")
 def rep():
-    return reproduce()
+    return run_reproduction()
 
 
 def test_reproduce_prints_the_preset_geometry(rep):
@@ -324,9 +324,9 @@ def test_fig2_has_a_legend(rep, figures):
 
 
 def test_open_loop_threshold_drawn_only_where_reached(figures):
-    from supercav.jobs.analyze import analyze
+    from supercav.jobs.analyze import run_analysis
 
-    an = analyze(load_config(EXAMPLES["dk2003"]))
+    an = run_analysis(load_config(EXAMPLES["dk2003"]))
     assert all(t is None for t in an.open_loop.t_reach.values())  # reaches about 1e8, not 1e30
     plotting.plot_open_loop(an.open_loop, "f.png")
     for ax in figures[0].axes:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from supercav.io.config import load_config
-from supercav.jobs.analyze import analyze
+from supercav.jobs.analyze import run_analysis
 from supercav.simulate import metrics
 from supercav.simulate.metrics import exact_step_info, step_info
 
@@ -94,7 +94,7 @@ def test_undershoot_and_overshoot_judged_apart():
 
 @pytest.mark.parametrize("name", ["paper", "dk2003", "paper_montecarlo", "dk2003_montecarlo"])
 def test_analyze_prints_no_huge_overshoot(name):
-    an = analyze(load_config(EXAMPLES / f"{name}.toml"))
+    an = run_analysis(load_config(EXAMPLES / f"{name}.toml"))
     for key, m in an.steps.metrics.items():
         r = an.steps.responses[key[1]]
         y = r.x[:, r.state_names.index(key[0])]

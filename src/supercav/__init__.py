@@ -7,7 +7,10 @@ robust pole placement and exact linear responses.
 The package namespace holds the everyday entry points: the parameter dataclasses and
 :func:`preset`, :class:`PitchModel`, :func:`trim` (module :mod:`supercav.trimming`),
 :func:`linearize` and :class:`LinearModel` (module :mod:`supercav.linearization`),
-:func:`place`, :func:`controllability` and :class:`Placement` (package :mod:`supercav.control`).
+:func:`place`, :func:`controllability` and :class:`Placement` (package :mod:`supercav.control`),
+:class:`DesignSpec`, :func:`design_controller` and :class:`Controller` (:mod:`supercav.control.design`),
+:func:`simulate_closed_loop`, :class:`SimulationSpec`, :class:`Actuator` and :class:`TimeResponse`
+(:mod:`supercav.simulate`), and :func:`load_config` (:mod:`supercav.io.config`).
 No function bears the name of a module, so ``import supercav.linearization as lin`` gives the
 module and ``supercav.linearize`` the function.  Everything else is imported from its module
 (``supercav.simulate.closedloop``, ``supercav.montecarlo``, ``supercav.jobs`` ...; the module map
@@ -35,6 +38,10 @@ _LAZY = {
     **dict.fromkeys(("TrimError", "TrimPoint", "trim"), "supercav.trimming"),
     **dict.fromkeys(("LinearModel", "linearize"), "supercav.linearization"),
     **dict.fromkeys(("Placement", "controllability", "place"), "supercav.control"),
+    **dict.fromkeys(("Controller", "DesignSpec", "design_controller"), "supercav.control.design"),
+    "TimeResponse": "supercav.simulate.response",
+    **dict.fromkeys(("Actuator", "SimulationSpec", "simulate_closed_loop"), "supercav.simulate.closedloop"),
+    "load_config": "supercav.io.config",
 }
 
 __all__ = list(_LAZY)

@@ -73,7 +73,7 @@ _HARDWARE_FLAGS = (  # flag, dest, unit, low, high, closed, reason
 
 def _cmd_reproduce(args) -> int:
     from supercav.io.report import write_reproduce
-    from supercav.jobs.reproduce import reproduce
+    from supercav.jobs.reproduce import run_reproduction
 
     hw = {}
     for flag, dest, unit, lo, hi, closed, why in _HARDWARE_FLAGS:
@@ -84,7 +84,7 @@ def _cmd_reproduce(args) -> int:
     t0 = time.perf_counter()
     with OutputFolder(out, "reproduce", None, hw, force=args.force) as folder, _progress("reproduce") as bar:
         bar.set_stage("identifying, trimming, linearizing, designing, hardware check")
-        rep = reproduce(hw)
+        rep = run_reproduction(hw)
         bar.set_stage("writing the report and figures")
         paths = write_reproduce(rep, out)
         folder.finish(paths.values())
@@ -119,13 +119,13 @@ def _cmd_analyze(args) -> int:
 
     from supercav.io.config import load_config
     from supercav.io.report import write_analysis
-    from supercav.jobs.analyze import analyze
+    from supercav.jobs.analyze import run_analysis
 
     with OutputFolder(out, "analyze", args.config, force=args.force) as folder:
         cfg = load_config(args.config)
         with _progress("analyze") as bar:
             bar.set_stage("trim, linearize, place, steps")
-            an = analyze(cfg)
+            an = run_analysis(cfg)
             bar.set_stage("writing the report and figures")
             paths = write_analysis(an, out)
         folder.finish(paths.values())
@@ -165,7 +165,7 @@ def _cmd_identify(args) -> int:
 
     from supercav.io.files import atomic_write_text
     from supercav.io.report import jsonable
-    from supercav.jobs.identify import PAPER_A, PAPER_B, POINT_DESCRIPTIONS, identify
+    from supercav.jobs.identify import PAPER_A, PAPER_B, POINT_DESCRIPTIONS, run_identification
     from supercav.vehicle import preset
 
     A = PAPER_A if A is None else A
@@ -179,7 +179,7 @@ def _cmd_identify(args) -> int:
         vehicle, op = preset("paper")
     with _progress("identify") as bar:
         bar.set_stage("fitting every reading, expansion point and left-out entry")
-        ident = identify(vehicle, op, A, B, at=args.at, leave_out=args.leave_out)
+        ident = run_identification(vehicle, op, A, B, at=args.at, leave_out=args.leave_out)
     best = ident.best
     if not ident.reproduces:
         worst, hu = ident.misses[0]

@@ -21,7 +21,7 @@ from supercav.linearization import PAPER_STATES, LinearModel, linearize
 from supercav.control.analysis import ClosedLoopSteps, OpenLoop, closed_loop_steps, open_loop
 from supercav.trimming import TrimPoint, trim
 
-__all__ = ["Analysis", "analyze"]
+__all__ = ["Analysis", "run_analysis"]
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ class Analysis:
         return self.controller.design
 
 
-def analyze(cfg: Config) -> Analysis:
+def run_analysis(cfg: Config) -> Analysis:
     """Trim, linearize (analytic and numeric), place the poles on ``(w, q)``, step the closed loop.
 
     Parameters

@@ -2,7 +2,7 @@
 
 [Cao2011] prints the 2-state matrices (33)-(34) and the geometry (Rn, R, L,
 sigma, u0, fin-cavitator distance) but not the mass, pitch inertia, CG
-station or immersed fin area.  :func:`identify` fits those four by
+station or immersed fin area.  :func:`run_identification` fits those four by
 nonlinear least squares (relative error of each entry) and searches three
 things beside them:
 
@@ -60,7 +60,7 @@ __all__ = [
     "PrintedMatrix",
     "ReadingFit",
     "Identification",
-    "identify",
+    "run_identification",
     "agreeing_digits",
     "matrices_at",
 ]
@@ -187,7 +187,7 @@ class ReadingFit:
 
 @dataclass(frozen=True)
 class Identification:
-    """Result of :func:`identify`.
+    """Result of :func:`run_identification`.
 
     Attributes
     ----------
@@ -391,7 +391,7 @@ def _outlier(best: ReadingFit, checks: dict, asked: bool) -> dict | None:
     return out
 
 
-def identify(
+def run_identification(
     base: Vehicle,
     op: OperatingPoint,
     A: PrintedMatrix = PAPER_A,
@@ -437,7 +437,7 @@ def identify(
     Examples
     --------
     >>> from supercav.vehicle import preset
-    >>> ident = identify(*preset("paper"))   # doctest: +SKIP
+    >>> ident = run_identification(*preset("paper"))   # doctest: +SKIP
     """
     if A.values.shape != (2, 2) or B.values.shape != (2, 2):
         raise ValueError(f"identify expects 2x2 A and B, got {A.values.shape} and {B.values.shape}")

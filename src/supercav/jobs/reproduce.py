@@ -17,8 +17,8 @@ import numpy as np
 from supercav.control import Placement, normal_form_poles, place
 from supercav.control.design import DesignSpec
 from supercav.eom import PitchModel
-from supercav.jobs.analyze import Analysis, analyze
-from supercav.jobs.identify import Identification, identify, matrices_at
+from supercav.jobs.analyze import Analysis, run_analysis
+from supercav.jobs.identify import Identification, run_identification, matrices_at
 from supercav.jobs.hardware import hardware_study
 from supercav.jobs.printed import PAPER_A, PAPER_B, PAPER_K, PAPER_K_DECIMALS
 from supercav.jobs.spec import Config
@@ -27,7 +27,7 @@ from supercav.control.analysis import ClosedLoopSteps, OpenLoop, closed_loop_ste
 from supercav.trimming import trim
 from supercav.vehicle import DISK_CAVITATOR_READING, OperatingPoint, Vehicle, preset
 
-__all__ = ["PAPER_K", "PAPER_K_DECIMALS", "Reproduction", "SurfaceLaws", "reproduce", "decimals_match",
+__all__ = ["PAPER_K", "PAPER_K_DECIMALS", "Reproduction", "SurfaceLaws", "run_reproduction", "decimals_match",
            "surface_laws"]
 
 
@@ -109,7 +109,7 @@ def decimals_match(K, K_printed, decimals: int) -> bool:
     return bool(np.array_equal(np.round(np.asarray(K), decimals), np.round(np.asarray(K_printed), decimals)))
 
 
-def reproduce(hardware: dict | None = None) -> Reproduction:
+def run_reproduction(hardware: dict | None = None) -> Reproduction:
     """Run the paper end to end on the built-in ``paper`` preset.
 
     Parameters
@@ -123,11 +123,11 @@ def reproduce(hardware: dict | None = None) -> Reproduction:
     Reproduction
     """
     vehicle, op = preset("paper")
-    ident = identify(vehicle, op)
+    ident = run_identification(vehicle, op)
     A, B = PAPER_A.values, PAPER_B.values
     poles, _, pole_std = normal_form_poles(A, B, PAPER_K, decimals=PAPER_K_DECIMALS)
     cfg = Config(vehicle=vehicle, op=op, design=DesignSpec(controller="place", poles=tuple(poles)))
-    pre = analyze(cfg)
+    pre = run_analysis(cfg)
     ol = open_loop(A, B, PAPER_STATES, pre.model.input_names, step=np.full(2, cfg.analysis.step),
                    t_end=cfg.analysis.open_loop_t_end)
     pl = place(A, B, poles, state_names=PAPER_STATES, input_names=pre.model.input_names)
