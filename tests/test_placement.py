@@ -682,10 +682,17 @@ def test_property_scale_invariance(seed, n, m, ea, eb):
         except ValueError as exc:
             assert "floating-point range" in str(exc)
             return
-    # equal up to the rounding of the scaled data, amplified by the pole sensitivity: a factor
-    # 10 on the unscaled accuracy, floor 1e-12
-    assert pl.pole_error <= max(1e-12, 10 * pl0.pole_error)
-    assert _matched_error(A * sa, B * sb, pl.K, P * sa) <= max(1e-12, 10 * pl0.pole_error)
+    # equal up to the rounding of the scaled data, amplified by the pole sensitivity: a factor 10 on the
+    # unscaled accuracy, or, where the unscaled run was luckier than its bound, the Bauer-Fike bound of a
+    # rounding of the closed loop, eps kappa_2(X) (||A|| + ||B|| ||K||) / min |p| (relative to the smallest
+    # pole); floor 1e-12. (Found by the search: n = 5, m = 1, s_A = 10^0.125: 2.7e-12 against 1.4e-13, where
+    # the bound is 5.2e-11.)
+    As, Bs, Ps = A * sa, B * sb, np.asarray(P) * sa
+    bound = np.finfo(float).eps * pl.cond_X * (np.linalg.norm(As, 2) + np.linalg.norm(Bs, 2)
+                                                    * np.linalg.norm(pl.K, 2)) / np.min(np.abs(Ps))
+    tol = max(1e-12, 10 * pl0.pole_error, bound)
+    assert pl.pole_error <= tol
+    assert _matched_error(As, Bs, pl.K, Ps) <= tol
 
 
 def test_controllability_scale_relative():
