@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
-# CI runs the property tests on a fixed set of examples (reproducible pass/fail); locally they explore
+# CI and the mutation run (mutmut sets MUTANT_UNDER_TEST in its test processes) run the property tests on a fixed
+# set of examples: a reproducible pass/fail, and a mutant killed or not by the same examples every time; locally
+# they explore
 settings.register_profile("ci", derandomize=True, deadline=None)
-if os.environ.get("CI"):
+if os.environ.get("CI") or "MUTANT_UNDER_TEST" in os.environ:
     settings.load_profile("ci")
 
 from supercav.eom import PitchModel
