@@ -72,3 +72,22 @@ def test_first_crossing_is_refined_to_rounding(level):
     # 1e-15 s absolute and 1e-14 relative: a few ulps (the default xtol 2e-12 s leaves 7e-12 relative at 1 ms)
     t = first_crossing([[-1.0]], [[1.0]], [1.0], 0, level, 10.0)
     assert t == pytest.approx(-math.log1p(-level), rel=1e-13, abs=0.0)
+
+
+@pytest.mark.parametrize("t_end", [-3.0, 0.0, np.inf, np.nan])
+def test_exact_step_info_refuses_a_window_that_is_not_finite_and_positive(t_end):
+    # a negative window gave a rise time of -0.41 s and an infinite one a NaN peak
+    with pytest.raises(ValueError) as err:
+        exact_step_info(np.array([[-1.0]]), [1.0], [1.0], t_end=t_end)
+    assert str(err.value) == f"t_end must be finite and > 0 [s] (the window of the step), got {t_end!r}"
+
+
+def test_linearize_about_refuses_a_complex_state_instead_of_cutting_it():
+    from supercav.eom import PitchModel
+    from supercav.linearization import linearize_about
+    from supercav.vehicle import preset
+
+    m = PitchModel(*preset("paper"))
+    with pytest.raises(ValueError) as err:
+        linearize_about(m, m.pack() + 1e-3j, [0.0, 0.0])
+    assert str(err.value) == "state x must be real, got complex values"

@@ -193,6 +193,6 @@ def linearize_about(model, x, u, *, states=None) -> LinearModel:
     if model.delay is not None:
         raise ValueError("the delayed-cavity model (cavity_memory) has no finite-dimensional linearization;"
                          " linearize the same vehicle without cavity memory")
-    A, B = model.jacobian(np.asarray(x, dtype=float), np.asarray(u, dtype=float))
+    A, B = model.jacobian(x, u)  # the model's own checks of x and u (a complex x is refused, not cut to its real part)
     lm = LinearModel(A, B, model.state_names, model.input_names, None, "analytic")
     return lm.reduced(states) if states is not None else lm

@@ -378,6 +378,9 @@ def exact_step_info(A, b, c, *, t_end=None, samples: int = EXACT_SAMPLES, settli
     dc = np.where(ok, dc, dc_exact)
     te = (t_end_factor / np.min(np.abs(lam.real), axis=1)) if t_end is None else \
         np.broadcast_to(np.asarray(t_end, dtype=float), (N,))
+    if not np.all(np.isfinite(te) & (te > 0)):
+        bad = te[~(np.isfinite(te) & (te > 0))][0]
+        raise ValueError(f"t_end must be finite and > 0 [s] (the window of the step), got {brief(float(bad))}")
     # samples per row: enough for the fastest oscillation (a deterministic function of the row alone)
     periods = np.max(np.abs(lam.imag), axis=1) * te / (2 * np.pi)
     need = np.maximum(samples, SAMPLES_PER_PERIOD * periods + 1)
