@@ -3,6 +3,7 @@ one folder), chunks of another run never reused, progress on stderr."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
@@ -281,18 +282,24 @@ def test_ctrl_c_on_a_dask_run_is_one_line(tmp_path):
 
     out = tmp_path / "mc"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    p = subprocess.Popen([sys.executable, "-m", "supercav", "montecarlo", MC, "--n", "1000000", "--seed", "1",
-                          "--workers", "2", "--chunk-size", "100", "--out", str(out), "--no-figures"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
-    try:
-        t0 = time.time()
-        while time.time() - t0 < 120 and not list((out / "chunks").glob("chunk-*.npz")):
-            time.sleep(0.2)
-        os.killpg(p.pid, signal.SIGINT)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
+    # stderr to a file, and the command's own exit awaited (not the end of its pipes): a worker process that is
+    # still closing down holds an inherited pipe open after the command has exited, on a loaded machine for
+    # minutes (a pipe made communicate() time out with the command long gone)
+    log = tmp_path / "stderr.txt"
+    with open(log, "w", encoding="utf-8") as fh:
+        p = subprocess.Popen([sys.executable, "-m", "supercav", "montecarlo", MC, "--n", "1000000", "--seed", "1",
+                              "--workers", "2", "--chunk-size", "100", "--out", str(out), "--no-figures"],
+                             stdout=subprocess.DEVNULL, stderr=fh, text=True, env=env, start_new_session=True)
+        try:
+            t0 = time.time()
+            while time.time() - t0 < 120 and not list((out / "chunks").glob("chunk-*.npz")):
+                time.sleep(0.2)
+            os.killpg(p.pid, signal.SIGINT)
+            p.wait(timeout=120)
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)  # the command if it hangs, and any worker still closing down
+    err = log.read_text(encoding="utf-8")
     # the command's own lines: exactly one says it was interrupted (a loaded machine may add a log line of the
     # Dask scheduler, which is not the command's and is not a traceback)
     lines = [ln for ln in err.splitlines() if ln.startswith("supercav:")]
