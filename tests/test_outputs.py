@@ -289,13 +289,21 @@ def test_ctrl_c_on_a_dask_run_is_one_line(tmp_path):
     with open(log, "w", encoding="utf-8") as fh:
         p = subprocess.Popen([sys.executable, "-m", "supercav", "montecarlo", MC, "--n", "1000000", "--seed", "1",
                               "--workers", "2", "--chunk-size", "100", "--out", str(out), "--no-figures"],
-                             stdout=subprocess.DEVNULL, stderr=fh, text=True, env=env, start_new_session=True)
+                             stdout=subprocess.DEVNULL, stderr=fh, text=True, env=env, start_new_session=True,
+                             # a Ctrl-C reaches a terminal's command with SIGINT at its default, whatever this
+                             # test process inherited (an ignored SIGINT would be inherited, and Python keeps it)
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         try:
             t0 = time.time()
             while time.time() - t0 < 120 and not list((out / "chunks").glob("chunk-*.npz")):
                 time.sleep(0.2)
             os.killpg(p.pid, signal.SIGINT)
-            p.wait(timeout=120)
+            try:
+                p.wait(timeout=120)
+            except subprocess.TimeoutExpired:
+                raise AssertionError(f"no exit 120 s after SIGINT (chunks: {len(list((out / 'chunks').glob('*.npz')))}"
+                                     f", this process's SIGINT: {signal.getsignal(signal.SIGINT)}): "
+                                     f"{log.read_text(encoding='utf-8')[-1500:]}") from None
         finally:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(p.pid, signal.SIGKILL)  # the command if it hangs, and any worker still closing down
