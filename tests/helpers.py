@@ -157,6 +157,21 @@ class Delay:
         return -x_delayed + u
 
 
+
+class Ramp:
+    """x' = 1 from x = 0 (RK4 exact: x = t), with the switching function ``g(x)``: event location by hand."""
+
+    state_names, input_names = ("x",), ("u",)
+
+    def __init__(self, g):
+        self.g = g
+
+    def rhs(self, t, x, u):
+        return np.array([1.0])
+
+    def switching(self, x):
+        return self.g(x[0])
+
 # -- a configuration --------------------------------------------------------------------------------------
 
 #: A valid configuration with the five required sections (the mass from the density ratio).

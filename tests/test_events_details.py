@@ -17,29 +17,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers import Ramp
 from supercav.simulate.closedloop import Actuator, SimulationSpec, simulate_closed_loop, zero_policy
 from supercav.simulate.closedloop.limitcycle import _planing_fraction, tail_slaps
-
-
-class _Ramp:
-    """x' = 1 from x = 0 (RK4 exact: x = t), with the switching function ``g(x)``."""
-
-    state_names, input_names = ("x",), ("u",)
-
-    def __init__(self, g):
-        self.g = g
-
-    def rhs(self, t, x, u):
-        return np.array([1.0])
-
-    def switching(self, x):
-        return self.g(x[0])
 
 
 def _switching_times(g, tol):
     # one step of h = 1 s from x = 0: the step fraction is the time [s]
     spec = SimulationSpec(t_end=1.0, dt=1.0, event_tol=tol)
-    return simulate_closed_loop(_Ramp(g), [0.0], zero_policy(1), spec).events["switching"]
+    return simulate_closed_loop(Ramp(g), [0.0], zero_policy(1), spec).events["switching"]
 
 
 # -- the Illinois rule --------------------------------------------------------------------------------

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import Ramp
 from supercav.simulate.closedloop import Actuator, SimulationSpec, constant_policy, simulate_closed_loop
 from supercav.simulate.linear import first_crossing, step_response
 from supercav.simulate.response import TimeResponse
@@ -514,26 +515,11 @@ def test_planing_fraction_with_a_slap_right_after_the_first_mark():
 
 # -- closed loop: event location and the runs stopped inside an event step ------------------------
 
-class _Ramp:
-    """x' = 1 from x = 0 (RK4 exact: x = t), with the switching function ``g(x)``."""
-
-    state_names, input_names = ("x",), ("u",)
-
-    def __init__(self, g):
-        self.g = g
-
-    def rhs(self, t, x, u):
-        return np.array([1.0])
-
-    def switching(self, x):
-        return self.g(x[0])
-
-
 def _switching_times(g, tol):
     from supercav.simulate.closedloop import zero_policy
 
     spec = SimulationSpec(t_end=2.0, dt=1.0, event_tol=tol)
-    return simulate_closed_loop(_Ramp(g), [0.0], zero_policy(1), spec).events["switching"]
+    return simulate_closed_loop(Ramp(g), [0.0], zero_policy(1), spec).events["switching"]
 
 
 def test_event_location_stops_when_the_far_side_is_within_tol():
@@ -549,7 +535,7 @@ def test_event_location_stops_when_the_far_side_is_within_tol():
     assert t[0] == pytest.approx(0.6 ** (1 / 3), abs=2e-12)   # the far side, within tol of the step
 
 
-class _HoleAfterTheEvent(_Ramp):
+class _HoleAfterTheEvent(Ramp):
     """x' = 1 but NaN near x = 0.75, which only the RK4 stages of the rest of the step after the event at
     x = 0.5 reach (the full step's stages sit at x = 0, 0.5, 0.5 and 1)."""
 
