@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -91,3 +93,35 @@ def test_linearize_about_refuses_a_complex_state_instead_of_cutting_it():
     with pytest.raises(ValueError) as err:
         linearize_about(m, m.pack() + 1e-3j, [0.0, 0.0])
     assert str(err.value) == "state x must be real, got complex values"
+
+
+def test_exact_step_info_brackets_the_extrema_of_fast_real_modes():
+    """A fast real mode acts between the first two uniform samples: the extrema it makes are found (they were
+    missed, a 3.17 % undershoot reported as 0), checked against scipy's step response sampled at 1 us."""
+    import scipy.signal as ss
+
+    from supercav.simulate.metrics import exact_step_info
+
+    # G(s) = 5 (20 - s) / ((s + 1)(s + 100)): a zero at +20, poles -1 and -100 (companion form)
+    A = np.array([[0.0, 1.0], [-100.0, -101.0]])
+    b = np.array([0.0, 1.0])
+    c = np.array([100.0, -5.0])
+    m = exact_step_info(A, b, c)
+    t = np.linspace(0.0, 0.2, 200001)
+    _, y = ss.step((A, b[:, None], c[None, :], 0.0), T=t)
+    assert m.steady_state == pytest.approx(1.0, rel=1e-12)
+    assert m.undershoot == pytest.approx(-100.0 * y.min(), rel=1e-6)   # 3.1676 %: dense sampling to 1e-6
+    # the depth-holding LQR loop of the dk2003 Monte Carlo example (poles from -860 to -4 rad/s): the peak of
+    # q after a delta_c step at 4.7 ms, 1/300 of the window (it was found 7 % low, at a later local maximum)
+    from supercav.io.config import load_config
+    from supercav.jobs.analyze import run_analysis
+
+    an = run_analysis(load_config(Path(__file__).resolve().parents[1] / "examples" / "dk2003_montecarlo.toml"))
+    Acl, B = an.steps.A_cl, an.closed_loop.B
+    iq = an.closed_loop.state_names.index("q")
+    m3 = exact_step_info(Acl, B[:, 0], np.eye(4)[iq])
+    t3 = np.linspace(0.0, 0.05, 500001)
+    _, y3 = ss.step((Acl, B[:, :1], np.eye(4)[iq][None, :], 0.0), T=t3)
+    k = int(np.argmax(np.abs(y3)))
+    assert 0.004 < t3[k] < 0.006 and m3.peak == pytest.approx(abs(y3[k]), rel=1e-8)
+    assert m3.peak_time == pytest.approx(t3[k], abs=2e-7)

@@ -226,6 +226,15 @@ EXACT_SAMPLES = 129
 SAMPLES_PER_PERIOD = 16
 #: Finest bracketing grid [samples].
 MAX_SAMPLES = 65537
+#: A mode faster than the uniform grid resolves (``|lambda| dt`` above :data:`HEAD_LAMBDA_DT`) acts in the first
+#: few of its time constants, between two samples: such a row gets a geometric head of samples
+#: ``t_k = HEAD_LAMBDA_DT / max|lambda| * HEAD_RATIO^k`` up to the first uniform step, spaced at about a quarter
+#: of ``t`` itself, so that each mode's extrema (near ``t ~ 1 / |lambda|``) are bracketed.  Without it the
+#: extrema of a fast real mode were missed (measured: a 7 % lower peak of ``q`` for a depth-holding LQR loop of
+#: the dk2003 model with poles from -860 to -4 rad/s; an undershoot of 3.17 % reported as 0 for the poles
+#: -1, -100 and a zero at +20).
+HEAD_LAMBDA_DT = 0.25
+HEAD_RATIO = 1.25
 #: Newton iterations of the refinement (each safeguarded to its bracket; quadratic convergence makes a
 #: handful enough for times exact to rounding).
 REFINE_ITERATIONS = 8
@@ -253,6 +262,13 @@ def _modal_grid(lam, r, t):
         else:
             y += q.real[:, k, None] * (Ek.real - 1.0) - q.imag[:, k, None] * Ek.imag
     return y
+
+
+def _head(lam, r, t):
+    """Rows: the response at the times ``t`` (N, H) by the closed form ``Re(sum_k q_k (exp(lam_k t) - 1))``."""
+    q = r / lam
+    e = np.exp(lam[:, None, :] * t[:, :, None])
+    return np.sum((q[:, None, :] * (e - 1.0)).real, axis=2)
 
 
 def _rowsum(a):
@@ -386,12 +402,23 @@ def exact_step_info(A, b, c, *, t_end=None, samples: int = EXACT_SAMPLES, settli
     need = np.maximum(samples, SAMPLES_PER_PERIOD * periods + 1)
     size = np.where(need <= samples, samples, np.minimum(2 ** np.ceil(np.log2(np.maximum(need - 1, 1))) + 1,
                                                         MAX_SAMPLES)).astype(int)
+    # the geometric head of rows whose fastest mode the uniform grid does not resolve (HEAD_LAMBDA_DT)
+    fastest = np.max(np.abs(lam), axis=1)
+    h0 = HEAD_LAMBDA_DT / fastest
+    with np.errstate(divide="ignore"):
+        heads = np.where(ok & (fastest * te / (size - 1) > HEAD_LAMBDA_DT),
+                         np.ceil(np.log(te / (size - 1) / h0) / np.log(HEAD_RATIO)), 0).astype(int)
     out = {k: np.full(N, np.nan) for k in ("rise", "settle", "smin", "smax", "over", "under", "peak", "tpeak")}
     notes = np.full(N, "", dtype=object)
-    for T in np.unique(size):
-        rows = np.flatnonzero(size == T)
+    for T, H in sorted(set(zip(size.tolist(), heads.tolist()))):
+        rows = np.flatnonzero((size == T) & (heads == H))
         t = te[rows, None] * np.linspace(0.0, 1.0, int(T))[None, :]
         y = _modal_grid(lam[rows], r[rows], t)
+        if H:   # the head, below the first uniform step, by the closed form; merged in time order
+            th = h0[rows, None] * HEAD_RATIO ** np.arange(H)[None, :]   # each < the first step t[:, 1]
+            yh = _head(lam[rows], r[rows], th)
+            t = np.concatenate([t[:, :1], th, t[:, 1:]], axis=1)
+            y = np.concatenate([y[:, :1], yh, y[:, 1:]], axis=1)
         bad = np.flatnonzero(~ok[rows])
         for k in bad:  # nearly defective: sampled by the matrix exponential, not refined
             y[k] = step_values(A3[rows[k]], b2[rows[k]], t[k], W=c2[rows[k]][None])[0]
