@@ -9,7 +9,7 @@ from supercav.hydro.cavity import (BenchmarkCavity, cavity_length, cavity_radius
                                    vapour_cavity_depth)
 from supercav.io.cli import main
 from supercav.io.plotting import _body_outline
-from supercav.jobs.runcheck import deflection_bound_reason
+from supercav.runs.check import deflection_bound_reason
 from supercav.vehicle import Components, preset
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

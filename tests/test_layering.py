@@ -24,6 +24,7 @@ LAYERS = [
     ("supercav.trimming", "supercav.linearization"),
     ("supercav.simulate",),
     ("supercav.control",),
+    ("supercav.runs",),
     ("supercav.uncertainty",),
     ("supercav.montecarlo",),
     ("supercav.jobs",),

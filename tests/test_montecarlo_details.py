@@ -84,11 +84,12 @@ def test_previous_chunks_with_foreign_files_are_kept_hidden(tmp_path):
 
 def test_explicit_nonlinear_dt_is_the_first_step():
     # 1.23 ms, well below the default (|lambda| dt = 0.25 on the fastest closed-loop pole) and t_end = 0.1 s:
-    # NonlinearSpec.dt is min(nonlinear_dt, t_end) = 1.23e-3 exactly (the documented rule)
+    # a given step is taken in equal steps that divide the run (supercav.runs.choose_step): 0.1 s / 82
     text = DK_TEXT.replace("nonlinear_t_end = 1.0", "nonlinear_t_end = 0.1\nnonlinear_dt = 0.00123")
     prob = _problem(text, nonlinear=True)
     assert prob.settings.nonlinear_dt == 0.00123
-    assert prob.nonlinear.dt == 0.00123
+    assert prob.nonlinear.dt == 0.1 / 82 and 0.1 / 82 <= 0.00123 < 0.1 / 81
+    assert np.allclose(np.diff(prob.nonlinear.nodes), 0.1 / 82, rtol=1e-12, atol=0)
     default = _problem(DK_TEXT.replace("nonlinear_t_end = 1.0", "nonlinear_t_end = 0.1"), nonlinear=True)
     assert default.nonlinear.dt != 0.00123   # the default step differs: the setting is what was used
 
@@ -106,7 +107,7 @@ def test_sample_stopped_at_start_has_nan_fractions_without_warnings():
     spec = dataclasses.replace(prob.nonlinear, disturbance=(("w", 100.0),))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        cols = run_batch(tp.model, tp.x, tp.u, np.asarray(prob.controller.K), spec)
+        cols = run_batch(tp.model, tp.x, tp.u, prob.controller, spec)
     assert cols["nl_diverged"].tolist() == [True, True]
     assert cols["nl_t_end_s"].tolist() == [0.0, 0.0]
     assert np.isnan(cols["nl_contact_fraction"]).all() and np.isnan(cols["nl_saturated_fraction"]).all()

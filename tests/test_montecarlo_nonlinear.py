@@ -261,31 +261,44 @@ def test_nonlinear_step_grid():
             dataclasses.replace(spec, **bad)
 
 
-def test_nonlinear_growing_steps_match_equal_steps(dk_nonlinear):
-    """The default grid (growing steps after the initial transient) gives the equal-step results."""
+def test_nonlinear_growing_steps_match_equal_steps():
+    """The default grid of a model without planing (growing steps after the initial transient) gives the
+    equal-step results."""
     import dataclasses
 
-    prob = dk_nonlinear
+    prob = load_problem_text(_dk_text(planing="none"), nonlinear=True)[1]
     fixed = dataclasses.replace(prob, nonlinear=dataclasses.replace(prob.nonlinear, dt_growth=1.0))
     assert prob.nonlinear.steps < fixed.nonlinear.steps
     a = evaluate_chunk(prob, 2, 0, 12)
     b = evaluate_chunk(fixed, 2, 0, 12)
     v = a["valid"]
     assert v.sum() >= 6 and not a["nl_diverged"][v].any()
-    # the peaks are maxima over each grid's own nodes (344 equal steps against 110 growing ones): a peak between
-    # two nodes of one grid is cut by up to (h/T)^2 of a pitch-rate period; measured 1.2e-3 on these samples
-    # (against DOP853 on the growing grid's nodes the growing grid is the more accurate, 7e-6)
+    # the peaks are maxima over each grid's own nodes (equal steps against growing ones): a peak between
+    # two nodes of one grid is cut by up to (h/T)^2 of a pitch-rate period; measured 1.2e-3 on the planing
+    # model's samples when it still grew (against DOP853 on the growing grid's nodes the growing grid was the
+    # more accurate, 7e-6)
     assert np.allclose(a["nl_max_dev_q"][v], b["nl_max_dev_q"][v], rtol=3e-3)
     assert np.allclose(a["nl_final_dev_w"][v], b["nl_final_dev_w"][v], atol=1e-4)
     assert np.allclose(a["nl_saturated_fraction"][v], b["nl_saturated_fraction"][v], atol=0.02)
 
 
+def test_planing_model_runs_on_equal_steps(dk_nonlinear):
+    """With a planing model the one step rule keeps the steps equal whatever the growth settings (each contact
+    re-excites the contact dynamics: supercav.runs.choose_step)."""
+    nl = dk_nonlinear.nonlinear
+    assert (nl.dt_growth, nl.dt_max_factor, nl.hold_steps) == (1.0, 1.0, 0)
+    h = np.diff(nl.nodes)
+    assert np.allclose(h, h[0], rtol=1e-9, atol=0) and h.size == round(0.1 / h[0])
+
+
 # -- uncertain actuator limits (actuators.*) -------------------------------------------------------
 
-def _dk_text(t_end=0.1, actuators="deflection_limit_deg = 20.0", uncertainty="", montecarlo=""):
+def _dk_text(t_end=0.1, actuators="deflection_limit_deg = 20.0", uncertainty="", montecarlo="", planing="benchmark"):
     """The dk2003 example with short runs, its [actuators] body replaced, its own uncertain limit removed and
-    ``uncertainty`` tables appended (after the others: the draws of the other parameters stay the same)."""
+    ``uncertainty`` tables appended (after the others: the draws of the other parameters stay the same);
+    ``planing = "none"`` for a model whose grid may grow."""
     text = (EXAMPLES / "dk2003_montecarlo.toml").read_text().split('[uncertainty."actuators.deflection_limit"]')[0]
+    text = text.replace('planing = "benchmark"', f'planing = "{planing}"')
     text = text.replace("nonlinear_t_end = 1.0", f"nonlinear_t_end = {t_end}\n{montecarlo}")
     return text.replace("deflection_limit_deg = 20.0", actuators) + "\n" + uncertainty
 
@@ -443,7 +456,7 @@ def test_run_batch_rejects_bad_actuator_arrays(dk_nonlinear):
     v, op = prob.vehicle, prob.op
     tp = trim(PitchModel(v, replace(op, speed=np.full(3, op.speed))))
     bm, x, u = tp.model, tp.x, tp.u
-    K = np.asarray(prob.controller.K)
+    K = prob.controller
     with pytest.raises(ValueError, match="unset in the nominal run"):
         run_batch(bm, x, u, K, prob.nonlinear, actuators={"rate_limit": [np.ones(3), None]})
     with pytest.raises(ValueError, match="finite and > 0"):
@@ -479,21 +492,22 @@ def test_step_grid_settings_validation(table, match):
 
 
 def test_step_grid_settings_reach_the_runs(tmp_path):
-    default = _load(_dk_text())
+    default = _load(_dk_text(planing="none"))   # no planing: the grid may grow
     assert default.nonlinear.steps < round(0.1 / default.nonlinear.steps_dt)  # the growing grid
-    equal = _load(_dk_text(montecarlo="nonlinear_dt_growth = 1"))
+    equal = _load(_dk_text(montecarlo="nonlinear_dt_growth = 1", planing="none"))
     nl = equal.nonlinear
-    assert nl.dt_growth == 1.0 and nl.dt == default.nonlinear.dt
+    # equal steps divide the run (supercav.runs.choose_step): the first step of the growing grid, shortened to fit
+    assert nl.dt_growth == 1.0 and nl.dt == 0.1 / np.ceil(0.1 / default.nonlinear.dt) <= default.nonlinear.dt
     assert np.array_equal(nl.nodes, np.linspace(0.0, 0.1, int(np.ceil(0.1 / nl.dt - 1e-9)) + 1))  # equal steps
     custom = _load(_dk_text(montecarlo="nonlinear_dt_growth = 1.1\nnonlinear_dt_max_factor = 3\n"
-                                       "nonlinear_hold_steps = 10")).nonlinear
+                                       "nonlinear_hold_steps = 10", planing="none")).nonlinear
     h = np.diff(custom.nodes)
     assert (custom.dt_growth, custom.dt_max_factor, custom.hold_steps) == (1.1, 3.0, 10)
     assert np.allclose(h[:10], h[0]) and h[10] == pytest.approx(1.1 * h[0]) and h.max() == pytest.approx(3 * h[0])
     assert default.digest() != equal.digest()  # a resume does not mix the two
     # end to end: the command with equal steps
     cfg = tmp_path / "equal.toml"
-    cfg.write_text(_dk_text(montecarlo="nonlinear_dt_growth = 1"))
+    cfg.write_text(_dk_text(montecarlo="nonlinear_dt_growth = 1", planing="none"))
     out = tmp_path / "eq"
     assert _run_cli(["montecarlo", str(cfg), "--n", "8", "--seed", "2", "--nonlinear", "--out", str(out),
                      "--no-figures"]) == 0

@@ -257,7 +257,7 @@ BATCH_SPEC = NonlinearSpec(t_end=0.01, dt=1e-3, disturbance=(("w", 0.5),), defle
 
 def _batch(spec=BATCH_SPEC, actuators=None):
     def call(c):
-        return run_batch(c.tp.model, c.tp.x[None], c.tp.u[None], np.zeros((2, 5)), spec, actuators=actuators)
+        return run_batch(c.tp.model, c.tp.x[None], c.tp.u[None], c.ctrl, spec, actuators=actuators)
     return call
 
 

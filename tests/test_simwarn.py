@@ -19,7 +19,7 @@ from supercav.io.config import load_config
 from supercav.io.report import _hardware_block, reproduce_markdown
 from supercav.io.report_hardware import hardware_markdown
 from supercav.io.report_simulate import simulation_results
-from supercav.jobs import runcheck
+from supercav.runs import check as runcheck
 from supercav.jobs.hardware import hardware_study
 from reference import cao2011
 from supercav.jobs.reproduce import run_reproduction
@@ -381,7 +381,7 @@ def test_time_histories_without_planing_have_no_planing_panel_and_a_time_axis_pe
 def test_one_divergence_time_in_the_run_line_the_report_and_both_figures(tmp_path, capsys, figures):
     # the open-loop paper vehicle: |w| passes its bound 0.2 u0 between two steps; the run line and the time
     # histories gave the stop time (the next step), the side view and the report the crossing
-    from supercav.jobs.runcheck import divergence
+    from supercav.runs.check import divergence
 
     job = _job("paper", "none")
     t_div, state, bound = divergence(job.result, job.trim.model.bounds())

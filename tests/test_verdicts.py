@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from supercav.io.config import load_config
+from supercav.io.config import load_config, loads_config
 from supercav.jobs.analyze import run_analysis
 from supercav.simulate import metrics
 from supercav.simulate.metrics import exact_step_info, step_info
@@ -92,18 +92,35 @@ def test_undershoot_and_overshoot_judged_apart():
     assert m.overshoot == pytest.approx(100 * (ymax - 1), rel=1e-9)
 
 
-@pytest.mark.parametrize("name", ["paper", "dk2003", "paper_montecarlo", "dk2003_montecarlo"])
+#: The damped pair that analyze once placed on (w, q) of every vehicle: 2 max|open-loop eigenvalue| and damping 0.7
+#: (dk2003: eigenvalues -31.1974 and 15.5458 rad/s), now asked for in the configuration.
+DK_PAIR = ('[design]\nfeedback_states = ["w", "q"]\nnatural_frequency = 62.3948\ndamping = 0.7\n\n[simulation]\n'
+           'controller = "place"')
+
+
+@pytest.mark.parametrize("name", ["paper", "dk2003", "paper_montecarlo", "dk2003_montecarlo", "dk2003-pair"])
 def test_analyze_prints_no_huge_overshoot(name):
-    an = run_analysis(load_config(EXAMPLES / f"{name}.toml"))
+    if name == "dk2003-pair":
+        text = (EXAMPLES / "dk2003.toml").read_text()
+        text = text.replace(text[text.index("[design]"):text.index('controller = "gain"') + len('controller = "gain"')],
+                            DK_PAIR)
+        an = run_analysis(loads_config(text))
+    else:
+        an = run_analysis(load_config(EXAMPLES / f"{name}.toml"))
+    if name == "dk2003":   # its configured gain leaves a growing pair: no steps, with the reason
+        assert an.steps is None and "not asymptotically stable" in an.steps_note
+        return
     for key, m in an.steps.metrics.items():
         r = an.steps.responses[key[1]]
         y = r.x[:, r.state_names.index(key[0])]
         assert m.overshoot is None or m.overshoot <= metrics.PERCENT_LIMIT, key
         if m.overshoot is None:
-            assert "read the peak" in m.note and m.peak >= np.max(np.abs(y)) * (1 - 1e-3), key
-    if name.startswith("paper"):  # the 967.7 % of issue 10 (DC gain -0.0038), now undefined with the peak
+            # undefined with the peak to read; or a steady state that is zero (q of a loop that holds depth)
+            assert "read the peak" in m.note or m.note.startswith("zero steady state"), key
+            assert m.peak >= np.max(np.abs(y)) * (1 - 1e-3), key
+    if name == "paper":  # the 967.7 % of issue 10 (DC gain -0.0038), now undefined with the peak
         q = an.steps.metrics[("q", "delta_f")]
         assert q.overshoot is None and abs(q.steady_state) < 0.01 and q.peak > 10 * abs(q.steady_state)
         assert an.steps.metrics[("q", "delta_c")].overshoot == pytest.approx(24.13, abs=0.01)  # regression
-    else:  # dk2003 w / delta_c: 292 % before
+    elif name == "dk2003-pair":  # dk2003 w / delta_c: 292 % before
         assert an.steps.metrics[("w", "delta_c")].overshoot is None

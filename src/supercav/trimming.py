@@ -25,7 +25,7 @@ __all__ = ["TrimError", "TrimPoint", "trim"]
 #: c_l = C cos(e) sin(e) peaks at 45 deg, beyond which more deflection gives less lift.  The linear
 #: forces of the benchmark [DK2003] have no such peak; the same bound is applied to them as the edge of
 #: their small-angle reading, not because their law stalls there
-#: (:func:`supercav.jobs.runcheck.deflection_bound_reason` says which applies to a composition).
+#: (:func:`supercav.runs.check.deflection_bound_reason` says which applies to a composition).
 MAX_TRIM_DEFLECTION = math.pi / 4
 
 

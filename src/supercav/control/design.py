@@ -47,11 +47,11 @@ class DesignSpec:
         ``[design]`` requests poles and ``[simulation] controller`` is not given, ``"gain"`` for a
         ``[design] gain``).
     poles : tuple of complex or None
-        Requested closed-loop poles [rad/s] of ``"place"`` (one per feedback state); None: for
-        ``analyze`` the damped pair of :meth:`resolve_poles`, for the other jobs the poles of the
-        default LQR design.
+        Requested closed-loop poles [rad/s] of ``"place"`` (one per feedback state); None: the damped
+        pair of ``natural_frequency`` and ``damping`` (:meth:`resolve_poles`) when ``natural_frequency``
+        is given, else the poles of the default LQR design (every command alike).
     natural_frequency : float or None
-        [rad/s] of the default pair of ``analyze``; None: twice the largest open-loop eigenvalue magnitude.
+        [rad/s] of the damped pair of ``"place"`` (two feedback states).
     damping : float
         Damping ratio of that pair [-], > 0.
     gain : tuple of tuple of float or None
@@ -224,8 +224,8 @@ def design_controller(lm, spec: DesignSpec, *, poles=None, schedule: GainSchedul
         Full linear model (every state); the design is made on ``spec.feedback_states``.
     spec : DesignSpec
     poles : sequence of complex, optional
-        Poles for ``"place"`` in place of ``spec.poles`` (default: ``spec.poles``, else those of the
-        default LQR design).
+        Poles for ``"place"`` in place of ``spec.poles`` (default: ``spec.poles``, else the damped pair of
+        ``spec.natural_frequency`` and ``spec.damping``, else the poles of the default LQR design).
     schedule : GainSchedule, optional
         The gain schedule of ``"schedule"`` (the file ``spec.schedule``, read by :mod:`supercav.io.config`).
 
@@ -289,9 +289,9 @@ def design_controller(lm, spec: DesignSpec, *, poles=None, schedule: GainSchedul
         lq = lqr(sub.A, sub.B, Q, R)
         return _finish("lqr", lm, fb, lq.K, "LQR (Bryson's rule weights)" if spec.lqr_q is None else "LQR", design=lq)
     requested = poles if poles is not None else spec.poles
-    default = requested is None
-    if default:
-        requested = lqr(sub.A, sub.B, Q, R).poles
+    default = requested is None and spec.natural_frequency is None
+    if requested is None:  # the damped pair of [design] natural_frequency, else the poles of the default LQR design
+        requested = (lqr(sub.A, sub.B, Q, R).poles if default else spec.resolve_poles(np.linalg.eigvals(sub.A)))
     requested = np.asarray(requested, dtype=complex)
     if requested.size != len(fb):
         raise ValueError(f"[design] poles: {requested.size} given for {len(fb)} feedback states {fb}")

@@ -117,25 +117,27 @@ def _cmd_analyze(args) -> int:
     out = out_folder(args.out, "analyze", args.config)
     OutputFolder(out, "analyze", args.config, force=args.force).check()
 
-    from supercav.io.config import load_config
+    from supercav.io.config import load_config, load_schedule
     from supercav.io.report import write_analysis
     from supercav.jobs.analyze import run_analysis
 
     with OutputFolder(out, "analyze", args.config, force=args.force) as folder:
         cfg = load_config(args.config)
+        schedule = load_schedule(cfg.design.schedule) if cfg.design.controller == "schedule" else None
         with _progress("analyze") as bar:
-            bar.set_stage("trim, linearize, place, steps")
-            an = run_analysis(cfg)
+            bar.set_stage(f"trim, linearize, design ({cfg.design.controller}), steps")
+            an = run_analysis(cfg, schedule=schedule)
             bar.set_stage("writing the report and figures")
             paths = write_analysis(an, out)
         folder.finish(paths.values())
-    pl = an.placement
-    if an.configured_controller is not None:
-        _say(f"note: {an.configured_controller}")
-    print(f"poles: {an.poles_source}")
+    c = an.controller
+    print(f"controller: {c.name}, {an.source}")
     print(f"trim: delta_c = {math.degrees(an.trim.u[0]):.4f} deg, delta_f = {math.degrees(an.trim.u[1]):.4f} deg")
     print(f"open-loop eigenvalues: {', '.join(f'{complex(z):.6g}' for z in an.open_loop.eigenvalues)} rad/s")
-    print(f"K = {np.array2string(pl.K, precision=5)}; kappa_2(X) = {pl.cond_X:.4g}")
+    print(f"K on ({', '.join(c.feedback_states)}) = {np.array2string(c.feedback_gain, precision=5)}"
+          + (f"; kappa_2(X) = {an.placement.cond_X:.4g}" if an.placement is not None else ""))
+    if an.steps is None:
+        _say(f"note: {an.steps_note}")
     print(f"wrote {', '.join(str(v) for v in paths.values())}")
     return 0
 
@@ -233,7 +235,7 @@ def _cmd_simulate(args) -> int:
 
     from supercav.io.config import load_config, load_schedule
     from supercav.io.report_simulate import write_simulation
-    from supercav.jobs.runcheck import divergence, run_outcome
+    from supercav.runs.check import divergence, run_outcome
     from supercav.jobs.simulate import SimulationWarning, run_simulation
     with OutputFolder(out, "simulate", args.config, options, force=args.force) as folder:
         cfg = load_config(args.config)

@@ -270,7 +270,7 @@ def _montecarlo(args, out, folder, write_outputs, run_montecarlo) -> int:
           + f"; P(stable) over all samples = {st['probability_all']:.4f}")
     if problem.nonlinear is not None:
         nl = s["nonlinear"]
-        print(f"nonlinear {problem.nonlinear.t_end:g} s runs (RK4, dt = {problem.nonlinear.dt:.3g} s): "
+        print(f"nonlinear {problem.nonlinear.t_end:g} s runs, RK4 on {problem.nonlinear.grid}: "
               f"{nl['diverged']} of {nl['runs']} diverged; planing contact in {nl['with_contact']} runs")
     for reason, count in list(s["invalid"]["by_reason"].items())[:5]:
         print(f"  invalid x{count}: {reason}")

@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 from supercav.hydro.cavity import cavity_radius  # noqa: E402
 from supercav.io.files import atomic_path  # noqa: E402
 from supercav.control.analysis import ClosedLoopSteps, OpenLoop, time_unit  # noqa: E402
-from supercav.jobs.runcheck import (MAX_DEFLECTION, PLANING_MAX_IMMERSION, divergence, first_crossing,  # noqa: E402
+from supercav.runs.check import (MAX_DEFLECTION, PLANING_MAX_IMMERSION, divergence, first_crossing,  # noqa: E402
                                     transom_immersion)
 
 __all__ = ["plot_open_loop", "plot_closed_loop", "plot_time_histories", "plot_side_view", "save_figure"]

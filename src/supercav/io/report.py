@@ -78,7 +78,6 @@ def _open_loop_block(ol) -> dict:
 def analysis_results(an: Analysis) -> dict:
     """JSON-ready results of ``supercav analyze``."""
     tp, v = an.trim, an.config.vehicle
-    pl = an.placement
     return jsonable({
         "operating_point": {"speed_m_s": an.config.op.speed, "sigma": an.config.op.sigma},
         "stations_from_cg_m": {"cavitator": tp.model.x_c, "fins": tp.model.x_f},
@@ -94,12 +93,23 @@ def analysis_results(an: Analysis) -> dict:
                        "A_numeric": an.full_numeric.A, "B_numeric": an.full_numeric.B,
                        "eigenvalues": np.linalg.eigvals(an.full.A)},
         "open_loop": _open_loop_block(an.open_loop),
-        "design": {"poles": pl.requested, "achieved": pl.poles, "K": pl.K,
-                   "K_alternatives": [a.K for a in pl.alternatives], "cond_X": pl.cond_X, "norm_K": pl.norm_K,
-                   "pole_error": pl.pole_error, "method": pl.method, "note": pl.note,
-                   "poles_source": an.poles_source, "configured_controller": an.configured_controller},
-        "step": _step_block(an.steps),
+        "design": _design_block(an),
+        "step": None if an.steps is None else _step_block(an.steps),
+        "step_note": an.steps_note or None,
     })
+
+
+def _design_block(an: Analysis) -> dict:
+    """The controller of ``analyze``: what it is, where it comes from, its closed loop; the placement's figures."""
+    c, cl = an.controller, an.closed_loop
+    out = {"controller": c.name, "source": an.source, "note": c.note, "feedback_states": list(c.feedback_states),
+           "K": c.feedback_gain, "closed_loop_poles": np.linalg.eigvals(cl.A - cl.B @ c.feedback_gain)}
+    pl = an.placement
+    if pl is not None:
+        out.update({"poles": pl.requested, "achieved": pl.poles, "K_alternatives": [a.K for a in pl.alternatives],
+                    "cond_X": pl.cond_X, "norm_K": pl.norm_K, "pole_error": pl.pole_error, "method": pl.method,
+                    "placement_note": pl.note})
+    return out
 
 
 def reproduce_results(rep: Reproduction) -> dict:
@@ -329,15 +339,23 @@ def analysis_markdown(an: Analysis) -> str:
          f"A = {_matrix(an.model.A)}", "", f"B = {_matrix(an.model.B)}", "",
          f"Open-loop eigenvalues: {', '.join(_c(z) for z in an.open_loop.eigenvalues)} rad/s; controllable: "
          f"{an.open_loop.controllability.controllable}.", "",
-         "## Design", "",
-         f"Robust pole placement on (w, q). Poles {', '.join(_c(z) for z in pl.requested)} rad/s "
-         f"({an.poles_source}); K = {_matrix(pl.K)}; kappa_2(X) = {pl.cond_X:.4g}; "
-         f"||K||_F = {pl.norm_K:.4g}; method: {pl.method}. {pl.note}", ""]
-    if an.configured_controller is not None:
-        L += [f"Note: {an.configured_controller}.", ""]
+         "## Design", ""]
+    c = an.controller
+    Ks = c.feedback_gain
+    cl_poles = np.linalg.eigvals(an.closed_loop.A - an.closed_loop.B @ Ks)
+    L += [f"The configured controller ({c.name}): {an.source}. K on ({', '.join(c.feedback_states)}) = {_matrix(Ks)}; "
+          f"closed-loop poles {', '.join(_c(z) for z in cl_poles)} rad/s.", ""]
+    if pl is not None:
+        L += [f"Placement: poles {', '.join(_c(z) for z in pl.requested)} rad/s requested; kappa_2(X) = {pl.cond_X:.4g}; "
+              f"||K||_F = {pl.norm_K:.4g}; method: {pl.method}. {pl.note}", ""]
     L += ["## Closed-loop steps", ""]
-    _step_table(an.steps, L)
-    L += ["", "![open loop](fig1_open_loop.png)", "", "![closed loop](fig2_closed_loop.png)", ""]
+    if an.steps is None:
+        L += [f"No steps: {an.steps_note}."]
+    else:
+        _step_table(an.steps, L)
+    L += ["", "![open loop](fig1_open_loop.png)", ""]
+    if an.steps is not None:
+        L += ["![closed loop](fig2_closed_loop.png)", ""]
     return "\n".join(L)
 
 
@@ -347,8 +365,9 @@ def _write_common(out_dir, results: dict, markdown: str, open_loop, steps) -> di
             "results": atomic_write_text(out / "results.json", json.dumps(results, indent=2, allow_nan=False) + "\n"),
             "report": atomic_write_text(out / "report.md", markdown),
             "fig1": plot_open_loop(open_loop, out / "fig1_open_loop.png"),
-            "fig2": plot_closed_loop(steps, out / "fig2_closed_loop.png"),
         }
+        if steps is not None:   # an unstable closed loop has no steps (the report says why)
+            paths["fig2"] = plot_closed_loop(steps, out / "fig2_closed_loop.png")
     return paths
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from supercav.jobs.runcheck import STATE_UNITS
+from supercav.runs.check import STATE_UNITS
 
 __all__ = ["hardware_markdown", "case_outcome"]
 

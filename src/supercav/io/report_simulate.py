@@ -12,7 +12,7 @@ from supercav.hydro.cavity import BenchmarkCavity, vapour_cavitation_number
 from supercav.io.files import atomic_write_text
 from supercav.io.plotting import plot_side_view, plot_time_histories
 from supercav.io.report import _c, _g, _matrix, jsonable
-from supercav.jobs.runcheck import STATE_UNITS, divergence, run_outcome
+from supercav.runs.check import STATE_UNITS, divergence, run_outcome
 
 __all__ = ["simulation_results", "simulation_markdown", "write_simulation", "snapshot_times"]
 

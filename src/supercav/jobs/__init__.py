@@ -1,6 +1,6 @@
 """The jobs as functions: typed specs in (:mod:`.spec`), typed results out; no TOML, no printing.
 
-- :func:`~supercav.jobs.analyze.run_analysis`: ``supercav analyze``, trim, linearize, place on (w, q), steps;
+- :func:`~supercav.jobs.analyze.run_analysis`: ``supercav analyze``, trim, linearize, the configured controller, steps;
 - :func:`~supercav.jobs.reproduce.run_reproduction`: ``supercav reproduce``, the paper end to end;
 - :func:`~supercav.jobs.identify.run_identification`: ``supercav identify``, unprinted parameters from A, B;
 - :func:`~supercav.jobs.simulate.run_simulation`: ``supercav simulate``, the nonlinear closed loop, checked;

@@ -1,19 +1,21 @@
-"""``supercav analyze``: trim -> linearize (analytic and numeric) -> robust placement -> steps.
+"""``supercav analyze``: trim -> linearize (analytic and numeric) -> the configured controller -> steps.
 
 The paper's 2-state model (32) on ``(w, q)`` of any vehicle: open-loop eigenvalues, controllability and
-the response to the configured input step (Fig. 1), the requested poles (``[design] poles``, or a
-damped pair of ``natural_frequency`` and ``damping``) placed robustly, and the closed-loop unit steps
-with their exact metrics (Fig. 2).  Typed spec in (:class:`supercav.jobs.spec.Config`), typed result out.
+the response to the configured input step (Fig. 1); the controller the configuration asks for (``[design]``
+and ``[simulation] controller``, :func:`supercav.control.design.design_controller`, as every other command:
+robust placement of the ``[design]`` poles or of the damped pair of ``natural_frequency`` and ``damping``,
+LQR, a given gain, a gain schedule at the operating point, or none); and the closed loop on its feedback
+states, with the unit steps and their exact metrics (Fig. 2) when it is stable.  Typed spec in
+(:class:`supercav.jobs.spec.Config`), typed result out.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from supercav.control.design import Controller, DesignSpec, design_controller
+from supercav.control.design import Controller, design_controller
 from supercav.control.placement import Placement
 from supercav.eom import PitchModel
 from supercav.jobs.spec import Config
@@ -35,27 +37,30 @@ class Analysis:
     model: LinearModel  # 2-state (w, q), analytic
     model_numeric: LinearModel
     open_loop: OpenLoop
-    controller: Controller  # robust placement on (w, q)
-    steps: ClosedLoopSteps
-    #: Where the placed poles come from: given in ``[design] poles``, or the damped pair and its rule.
-    poles_source: str = ""
-    #: The configuration's own controller when it is not a placement, which ``analyze`` does not analyse (None:
-    #: the configuration asks for the placement analysed here).
-    configured_controller: str | None = None
+    controller: Controller  # the configured controller
+    steps: ClosedLoopSteps | None  # None: the closed loop on the feedback states is not asymptotically stable
+    #: Where the controller's poles, gain or weights come from, in words.
+    source: str = ""
+    #: The closed loop on the controller's feedback states (the model the steps are of).
+    closed_loop: LinearModel | None = None
+    #: Why there are no steps (an unstable closed loop), or "".
+    steps_note: str = ""
 
     @property
-    def placement(self) -> Placement:
-        """The placement result of the design."""
-        return self.controller.design
+    def placement(self) -> Placement | None:
+        """The placement result of a ``"place"`` design (None for the other controllers)."""
+        return self.controller.design if self.controller.name == "place" else None
 
 
-def run_analysis(cfg: Config) -> Analysis:
-    """Trim, linearize (analytic and numeric), place the poles on ``(w, q)``, step the closed loop.
+def run_analysis(cfg: Config, *, schedule=None) -> Analysis:
+    """Trim, linearize (analytic and numeric), design the configured controller, step its closed loop.
 
     Parameters
     ----------
     cfg : Config
-        Vehicle, operating point, the pole request (``cfg.design``) and the windows (``cfg.analysis``).
+        Vehicle, operating point, the controller (``cfg.design``) and the windows (``cfg.analysis``).
+    schedule : GainSchedule, optional
+        The gain schedule of ``cfg.design.controller = "schedule"``, read.
 
     Returns
     -------
@@ -69,34 +74,39 @@ def run_analysis(cfg: Config) -> Analysis:
     a = cfg.analysis
     ol = open_loop(lm.A, lm.B, lm.state_names, lm.input_names, step=np.full(2, a.step), t_end=a.open_loop_t_end)
     d = cfg.design
-    poles = d.resolve_poles(ol.eigenvalues)
-    spec = dataclasses.replace(DesignSpec(), controller="place", poles=tuple(poles), feedback_states=PAPER_STATES)
-    ctrl = design_controller(full, spec)
-    steps = closed_loop_steps(lm.A, lm.B, ctrl.design.K, lm.state_names, lm.input_names, t_end=a.closed_loop_t_end)
-    return Analysis(cfg, tp, full, full_num, lm, lm_num, ol, ctrl, steps, _poles_source(d, ol.eigenvalues),
-                    _configured(d))
-
-
-def _poles_source(d: DesignSpec, eigenvalues) -> str:
-    """Where the placed poles come from, in words (the rule of :meth:`DesignSpec.resolve_poles`)."""
-    if d.poles is not None:
-        return "given in [design] poles"
-    if d.natural_frequency is not None:
-        wn = f"natural frequency {d.natural_frequency:.6g} rad/s ([design] natural_frequency)"
+    ctrl = design_controller(full, d, schedule=schedule)
+    sub = full.reduced(ctrl.feedback_states)
+    Ks = ctrl.feedback_gain
+    poles = np.linalg.eigvals(sub.A - sub.B @ Ks)
+    steps, note = None, ""
+    if np.all(poles.real < 0):
+        steps = closed_loop_steps(sub.A, sub.B, Ks, sub.state_names, sub.input_names, t_end=a.closed_loop_t_end)
     else:
-        big = float(np.max(np.abs(eigenvalues)))
-        wn = (f"natural frequency {2.0 * big:.6g} rad/s (the default rule: twice the largest open-loop eigenvalue "
-              f"magnitude, {big:.6g} rad/s)")
-    return f"the damped pair of {wn} and damping {d.damping:g} ([design] damping, default 0.7)"
+        worst = poles[np.argmax(poles.real)]
+        note = (f"the closed loop on {', '.join(sub.state_names)} is not asymptotically stable (pole "
+                f"{worst.real:.6g}{worst.imag:+.6g}j rad/s): it has no step response to measure")
+    return Analysis(cfg, tp, full, full_num, lm, lm_num, ol, ctrl, steps, controller_source(d, ctrl, sub), sub, note)
 
 
-def _configured(d: DesignSpec) -> str | None:
-    """The configuration's controller when it is not the placement ``analyze`` makes, in words."""
-    if d.controller == "place":
-        return None
-    what = {"gain": "the gain given in [design]", "lqr": "an LQR design", "none": "no feedback",
-            "schedule": f"the gain schedule {d.schedule}"}[d.controller]
-    fb = f" on {', '.join(d.feedback_states)}" if d.feedback_states else ""
-    return (f"the configuration's controller ({d.controller}: {what}{fb}) is not what analyze analyses: analyze "
-            "places the poles of the paper's 2-state model on (w, q); simulate, montecarlo and schedule use the "
-            "configured controller")
+def controller_source(d, ctrl: Controller, sub: LinearModel) -> str:
+    """Where the controller's poles, gain or weights come from, in words."""
+    fb = ", ".join(ctrl.feedback_states)
+    fb_src = "[design] feedback_states" if d.feedback_states else "the default feedback states"
+    if ctrl.name == "place":
+        if d.poles is not None:
+            src = "the poles given in [design] poles"
+        elif d.natural_frequency is not None:
+            src = (f"the damped pair of natural frequency {d.natural_frequency:.6g} rad/s ([design] natural_frequency) "
+                   f"and damping {d.damping:g} ([design] damping, default 0.7)")
+        else:
+            src = "the poles of the default LQR design (Bryson's rule weights): no [design] poles or natural_frequency"
+        return f"robust pole placement on {fb} ({fb_src}) of {src}"
+    if ctrl.name == "lqr":
+        w = ("the [design] lqr_q and lqr_r weights" if d.lqr_q is not None or d.lqr_r is not None else
+             "Bryson's rule weights (the default)")
+        return f"LQR on {fb} ({fb_src}) with {w}"
+    if ctrl.name == "gain":
+        return f"the gain given in [design] gain on {fb} ({fb_src})"
+    if ctrl.name == "schedule":
+        return f"the gain schedule {d.schedule} at the operating point, on {fb}"
+    return "no feedback: the deflections held at trim"

@@ -3,11 +3,11 @@
 The gain (37) on the nonlinear model of the paper preset: ideal, with actuators (position and rate limits,
 a first-order lag), with a sampled controller, and both; the least control rate of a zero-order hold (exact
 discretisation of the loop, without and with one sample of computation delay) and
-the heave disturbance at which the deflection reaches its limit.  Each run takes the step of
-:func:`supercav.simulate.closedloop.default_step` (the fastest pole of the loop closed around the full model,
-the actuator lag, a tenth of the control period), is repeated at half the step
-(:func:`supercav.jobs.simulate.compare_runs`), and is checked against the range of its model
-(:func:`supercav.jobs.runcheck.check_run`).
+the heave disturbance at which the deflection reaches its limit.  Each run is the package's one closed-loop
+run (:func:`supercav.runs.run_closed_loop`, the gain as a :class:`supercav.control.design.Controller`): its
+step rule (:func:`supercav.runs.choose_step`: the fastest pole of the loop closed around the full model, the
+actuator lag, a tenth of the control period), repeated at half the step (:func:`supercav.runs.compare_runs`)
+and checked against the range of its model (:func:`supercav.runs.check_run`).
 """
 
 from __future__ import annotations
@@ -18,14 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from supercav._validate import brief
-from supercav.control import loop_margins
 from supercav.control.analysis import sampled_period_limit
+from supercav.control.design import DesignSpec, design_controller
 from supercav.eom import PitchModel
 from supercav.linearization import linearize
-from supercav.jobs.runcheck import RunCheck, check_run, divergence, run_outcome
-from supercav.jobs.simulate import StepCheck, compare_runs
-from supercav.simulate.closedloop import (Actuator, SimulationSpec, default_step, linear_state_feedback,
-                                          simulate_closed_loop)
+from supercav.runs import RunCheck, StepCheck, divergence, run_closed_loop, run_outcome
+from supercav.simulate.closedloop import Actuator
 from supercav.simulate.response import TimeResponse
 from supercav.trimming import trim
 
@@ -54,11 +52,11 @@ class HardwareCase:
     dt : float
         Integration step [s].
     dt_reason : str
-        The constraint that set it (:func:`supercav.simulate.closedloop.default_step`).
+        The constraint that set it (:func:`supercav.runs.choose_step`).
     step_check : StepCheck
-        The same run at half the step (:func:`supercav.jobs.simulate.compare_runs`).
+        The same run at half the step (:func:`supercav.runs.compare_runs`).
     run_check : RunCheck
-        Peak deflections, the hull against the cavity wall (:func:`supercav.jobs.runcheck.check_run`).
+        Peak deflections, the hull against the cavity wall (:func:`supercav.runs.check_run`).
     bounds : ndarray
         Divergence bounds per state [state units].
     """
@@ -164,12 +162,12 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
         raise ValueError(f"control rate must be > 0 [Hz], got {brief(hw['control_rate_hz'])}")
     tp = trim(model)
     lm = linearize(tp)
-    idx = [lm.state_names.index(s) for s in ("w", "q")]
-    K = np.zeros((2, len(lm.state_names)))
-    K[:, idx] = K2
+    ctrl = design_controller(lm, DesignSpec(controller="gain", gain=tuple(map(tuple, np.asarray(K2, dtype=float))),
+                                            feedback_states=("w", "q")))
+    K = ctrl.K
     sub = lm.reduced(("w", "q"))
     poles = np.linalg.eigvals(sub.A - sub.B @ K2)
-    margins = loop_margins(sub.A, sub.B, K2, sub.input_names)
+    margins = list(ctrl.margins)
     dmin = min(m.delay_margin_s for m in margins)
 
     def rates(A, B):  # least control rates [Hz]: zero-order hold, and with one sample of computation delay
@@ -182,29 +180,17 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
     gain_w = float(np.max(np.abs(K2[:, 0])))
     act = Actuator(deflection_limit=lim, rate_limit=math.radians(hw["rate_limit_deg"]),
                    time_constant=hw["time_constant_s"])
-    x0 = tp.x.copy()
-    x0[lm.state_names.index("w")] += hw["disturbance_w"]
     div = model.bounds()
-    policy = linear_state_feedback(K, tp.x, tp.u)
     T = 1.0 / hw["control_rate_hz"]
-    # the step resolves the fastest pole of the loop closed around the full model (default_step, as simulate)
-    full_poles = np.linalg.eigvals(lm.A - lm.B @ K)
     cases = []
     for label, period, acts in (("ideal, continuous", None, None),
                                 ("actuators, continuous", None, (act, act)),
                                 (f"ideal, sampled at {hw['control_rate_hz']:g} Hz", T, None),
                                 (f"actuators, sampled at {hw['control_rate_hz']:g} Hz", T, (act, act))):
         t_run = max(t_end, 20 * period) if period is not None else t_end
-        dt, why = default_step(full_poles, t_run, lags=[a.time_constant for a in acts or ()], control_period=period)
-        runs = []
-        for h in (dt, dt / 2):
-            spec = SimulationSpec(t_end=t_run, dt=h, control_period=period, actuators=acts,
-                                  divergence_limit=tuple(div), record_every=1)
-            runs.append((spec, simulate_closed_loop(tp.model, x0, policy, spec, u_trim=tp.u)))
-        (spec, res), (_, half) = runs
-        rc = check_run(tp.model, res)
-        left = (rc.left_model_t, check_run(tp.model, half).left_model_t)
-        cases.append(HardwareCase(label, period, acts, res, dt, why,
-                                  compare_runs(res, half, spec.nodes, tp.x, div, dt, left=left), rc, div))
+        run = run_closed_loop(tp.model, tp.x, tp.u, ctrl, t_run, offsets=(("w", hw["disturbance_w"]),),
+                              actuators=acts, control_period=period, check_step=True, ideal_actuators=False)
+        cases.append(HardwareCase(label, period, acts, run.result, run.step.dt, run.step.reason, run.step_check,
+                                  run.check, div))
     return HardwareStudy(K, poles, margins, zoh, zoh_delay, 1.0 / dmin, printed, bandwidth, lim / gain_w, hw, cases,
                          tp.x.copy())

@@ -23,16 +23,13 @@ from supercav.control.schedule import GainSchedule, ScheduleResult, build_schedu
 from supercav.eom import PitchModel
 from supercav.jobs.spec import Config
 from supercav.linearization import linearize
-from supercav.simulate.closedloop import SimulationSpec, linear_state_feedback, simulate_closed_loop
+from supercav.runs import choose_step, contact_poles, run_closed_loop
+from supercav.simulate.closedloop import RK4_LAMBDA_DT
 from supercav.simulate.response import TimeResponse
 from supercav.trimming import MAX_TRIM_DEFLECTION, trim
 
-__all__ = ["RampCheck", "ramp_check", "RAMP_LAMBDA_DT", "RAMP_MAX_STEPS", "ScheduleDesign", "schedule_design", "ScheduleJob",
+__all__ = ["RampCheck", "ramp_check", "RAMP_MAX_STEPS", "ScheduleDesign", "schedule_design", "ScheduleJob",
            "run_schedule", "grid_warnings"]
-
-#: ``|lambda| dt`` of the fastest closed-loop pole along the ramp for the default RK4 step
-#: (as :data:`supercav.simulate.closedloop.RK4_LAMBDA_DT`, a little finer: each piece restarts).
-RAMP_LAMBDA_DT = 0.2
 
 #: Most RK4 steps of one ramp run.  A step of the ramp's scalar integrator costs about 0.3 ms
 #: on a 2-core machine and keeps its state and inputs in the history (about 100 bytes), so this
@@ -97,8 +94,9 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
     segments : int, optional
         Number of pieces (default: speed steps of at most 0.25 % of the lower speed, at least 20).
     dt : float, optional
-        RK4 step [s] (default ``0.2 / max|closed-loop pole|`` over the pieces, at most the
-        ``[simulation] dt``; shortened to divide each piece).  A ramp of more than
+        RK4 step [s] (default the ``[simulation] dt``, else the one step rule of every closed-loop run,
+        :func:`supercav.runs.choose_step`, on the closed-loop and contact poles of every piece, in equal
+        steps: each piece starts with a speed step; shortened to divide each piece).  A ramp of more than
         :data:`RAMP_MAX_STEPS` steps is refused (``ValueError`` with its estimate).
     disturbance : dict, optional
         Offsets from the trim at ``speed_a`` at the start [state units] (default the
@@ -130,19 +128,22 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
         lm = linearize(tp)
         names = lm.state_names
         K = schedule.full_gain_at(v if scheduled else speed_a, sigma, names)[0]
-        pieces.append((v, tp, K, np.linalg.eigvals(lm.A - lm.B @ K), lm.A - lm.B @ K))
+        fb = schedule.feedback_states
+        ctrl = design_controller(lm, DesignSpec(controller="gain", feedback_states=fb,
+                                                gain=tuple(map(tuple, K[:, [names.index(s) for s in fb]]))))
+        pieces.append((v, tp, ctrl, ctrl.poles, lm.A - lm.B @ ctrl.K))
     names = pieces[0][1].model.state_names
     seg_t = duration / segments
-    fastest = max(float(np.max(np.abs(p[3]))) for p in pieces)
     acts = cfg.actuators
-    h = dt if dt is not None else min(cfg.simulation.dt or np.inf, RAMP_LAMBDA_DT / fastest)
-    if acts:
-        taus = [a.time_constant for a in acts if a.time_constant > 0]
-        h = min([h] + taus)
-    h = seg_t / int(np.ceil(seg_t / h - 1e-9))
+    model0 = pieces[0][1].model
+    poles = np.concatenate([np.concatenate([p[3], contact_poles(p[1].model, p[1].x, p[1].u, p[2].K)]) for p in pieces])
+    step = choose_step(poles, duration, dt=dt if dt is not None else cfg.simulation.dt, actuators=acts,
+                       planing=bool(model0.planing), dt_growth=1.0)
+    fastest = step.fastest
+    h = float(step.nodes(seg_t)[1])
     steps = duration / h
     if steps > RAMP_MAX_STEPS:
-        raise ValueError(f"ramp: {duration:g} s at the RK4 step {h:.3g} s (|lambda| dt = {RAMP_LAMBDA_DT:g} on the "
+        raise ValueError(f"ramp: {duration:g} s at the RK4 step {h:.3g} s (|lambda| dt = {RK4_LAMBDA_DT:g} on the "
                          f"fastest closed-loop pole, {fastest:.4g} rad/s) is {steps:.3g} steps, about "
                          f"{steps * 3e-4 / 3600:.3g} h and {steps * 100 / 1e9:.3g} GB of history per run; at most "
                          f"{RAMP_MAX_STEPS:.0e} steps are allowed: a ramp of at most {RAMP_MAX_STEPS * h:.3g} s")
@@ -157,11 +158,11 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
     iu = names.index("u") if "u" in names else None
     out, peak, histories, peak_u = [], np.zeros(3), [], np.zeros(len(u_act))
     switchings, stopped, message, t0 = 0, False, "completed", 0.0
-    for k, (v, tp, K, poles, _) in enumerate(pieces):
+    for k, (v, tp, ctrl, poles, _) in enumerate(pieces):
         if k and iu is not None:
             x[iu] += v - pieces[k - 1][0]
-        spec = SimulationSpec(t_end=seg_t, dt=h, actuators=acts, divergence_limit=tuple(tp.model.bounds()))
-        res = simulate_closed_loop(tp.model, x, linear_state_feedback(K, tp.x, tp.u), spec, u_trim=u_act)
+        res = run_closed_loop(tp.model, tp.x, tp.u, ctrl, seg_t, x0=x, u0=u_act, actuators=acts, step=step).result
+        K = ctrl.K
         histories.append((t0, res))
         dev = np.abs(res.x[:, [iw, iq, ith]] - tp.x[[iw, iq, ith]]).max(axis=0)
         peak = np.maximum(peak, dev)

@@ -33,6 +33,7 @@ from supercav.control.design import Controller
 from supercav.eom import INPUT_NAMES, PitchModel
 from supercav.linearization import linearize
 from supercav.montecarlo import nonlinear as nl
+from supercav.runs import choose_step, contact_poles
 from supercav.montecarlo.problem import (MonteCarloProblem, MonteCarloSettings, actuator_lags, check_settings,
                                          record_columns)
 from supercav.control.analysis import STEP_T_END_FACTOR
@@ -168,8 +169,7 @@ def evaluate_values(problem: MonteCarloProblem, values: dict, index) -> dict:
         if problem.nonlinear is not None:
             sub = tp.model.take(sel) if sel.size != tp.x.shape[0] else tp.model
             over = actuator_overrides({p: act_values[p][rows] for p in act_values})
-            res = nl.run_batch(sub, x_trim, u_trim, K, problem.nonlinear,
-                               actuators=over or None)
+            res = nl.run_batch(sub, x_trim, u_trim, ctrl, problem.nonlinear, actuators=over or None)
             for c, vals in res.items():
                 cols[c][rows] = vals
     return cols
@@ -259,22 +259,27 @@ def make_problem(vehicle, op, uncertainty: UncertaintySpec, settings: MonteCarlo
     tp = trim(PitchModel(vehicle, op))
     with _quiet():
         lm = linearize(tp)
-    full = np.linalg.eigvals(lm.A - lm.B @ controller.K)
+    # the one step rule of every closed-loop run (supercav.runs.choose_step): the fastest pole of the loop
+    # closed around the full model and of the contact dynamics, every lag (for an uncertain one the low end
+    # of its distribution); equal steps with an actuator state or a planing model, or a given nonlinear_dt
+    poles = np.concatenate([np.linalg.eigvals(lm.A - lm.B @ controller.K),
+                            contact_poles(tp.model, tp.x, tp.u, controller.K)])
     t_end = settings.nonlinear_t_end
-    dt = settings.nonlinear_dt
-    if not dt:  # default: resolve the fastest closed-loop pole and every actuator lag
-        dt = min([nl.rk4_dt(full, t_end)] + actuator_lags(uncertainty, vehicle, op, acts))
+    step = choose_step(poles, t_end, dt=min(settings.nonlinear_dt, t_end) if settings.nonlinear_dt else None,
+                       actuators=acts, lags=actuator_lags(uncertainty, vehicle, op, acts),
+                       planing=bool(tp.model.planing), dt_growth=settings.nonlinear_dt_growth,
+                       dt_max_factor=settings.nonlinear_dt_max_factor, hold_steps=settings.nonlinear_hold_steps)
     # the check of simulate's [simulation] initial_* (a NaN or out-of-range offset is refused, not run)
     dist = check_initial("[simulation]", initial if initial is not None else {"w": 0.5})
     for name, _ in dist:
         require(name not in tp.model.state_names, lambda i, nm=name: (
             f"nonlinear disturbance of unknown state {nm!r}; states are {tp.model.state_names}"))
     spec = nl.NonlinearSpec(
-        t_end=t_end, dt=min(dt, t_end), disturbance=dist,
+        t_end=t_end, dt=min(step.dt, t_end), disturbance=dist,
         deflection_limit=tuple(a.deflection_limit for a in acts) if acts else (None, None),
         limits=tuple(tp.model.bounds().tolist()),
         rate_limit=tuple(a.rate_limit for a in acts) if acts else (),
         time_constant=tuple(float(a.time_constant) for a in acts) if acts else (),
-        dt_growth=settings.nonlinear_dt_growth, dt_max_factor=settings.nonlinear_dt_max_factor,
-        hold_steps=settings.nonlinear_hold_steps)
+        dt_growth=step.dt_growth, dt_max_factor=step.dt_max_factor, hold_steps=step.hold_steps,
+        grid=step.grid_text(t_end))
     return dataclasses.replace(prob, nonlinear=spec)

@@ -1,12 +1,14 @@
 """The closed-loop nonlinear run of every sample (``--nonlinear``): a thin layer over the integrator.
 
 All samples of a chunk are advanced together by the package's one closed-loop integrator,
-:func:`supercav.simulate.closedloop.simulate_closed_loop`, with N runs: one grid of steps
-(:attr:`NonlinearSpec.nodes`: short steps through the initial fast transient, then growing
-ones), classical Runge-Kutta (order 4) on the batched right-hand side
-:meth:`supercav.eom.PitchModel.rhs` of the samples, the fixed nominal gain under continuous control
-(:func:`~supercav.simulate.closedloop.linear_state_feedback`, per sample for a gain schedule)
-and the actuators of ``[actuators]`` (position and rate limits, lags; per sample where
+:func:`supercav.simulate.closedloop.simulate_closed_loop`, with N runs, set up as every closed-loop run of the
+package (:mod:`supercav.runs`): one grid of steps from the one step rule
+(:func:`supercav.runs.choose_step`, chosen once on the nominal model so that it is the same for every chunk:
+short steps through the initial fast transient, then growing ones where nothing re-excites the fast modes,
+equal steps with an actuator state or a planing model), classical Runge-Kutta (order 4) on the batched
+right-hand side :meth:`supercav.eom.PitchModel.rhs` of the samples, the nominal controller's policy under
+continuous control (:meth:`supercav.control.design.Controller.policy`: a gain schedule at each sample's
+measured speed, as in ``simulate``) and the actuators of ``[actuators]`` (position and rate limits, lags; per sample where
 ``actuators.*`` vary).  Everything is per sample: the planing contact (the immersion ``h'``,
 :meth:`supercav.eom.PitchModel.switching`) and each command reaching its position limit are located by the
 integrator's iterated Illinois search and the step restarted there, a sample that leaves the
@@ -28,32 +30,23 @@ import numpy as np
 
 from supercav._validate import brief
 from supercav.eom import PitchModel
-from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, RK4_LAMBDA_DT, Actuator, SimulationSpec,
-                                          default_step, linear_state_feedback, simulate_closed_loop, step_nodes)
+from supercav.runs import StepChoice, initial_state, lag_shorter_than_step, run_spec
+from supercav.simulate.closedloop import DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, Actuator, SimulationSpec, simulate_closed_loop
 from supercav.uncertainty import ACTUATOR_INPUTS, actuator_target, is_actuator_path
 
-__all__ = ["NonlinearSpec", "run_batch", "NONLINEAR_COLUMNS", "rk4_dt", "EVENT_TOL"]
+__all__ = ["NonlinearSpec", "run_batch", "NONLINEAR_COLUMNS", "EVENT_TOL"]
 
 
 #: Per-sample outputs of the nonlinear run (table columns).
 NONLINEAR_COLUMNS = ("nl_diverged", "nl_t_end_s", "nl_max_dev_w", "nl_max_dev_q", "nl_final_dev_w", "nl_final_dev_q",
                      "nl_contact_fraction", "nl_saturated_fraction")
 
-#: The default first step (:data:`supercav.simulate.closedloop.RK4_LAMBDA_DT`, ``|lambda| dt = 0.25``, measured
-#: there); the default grid (:class:`NonlinearSpec`) then grows it to 6 times (``|lambda| h = 1.5``) after 40
-#: steps, with the same accuracy (4.9e-5 on the peak pitch rate: the error is made in the initial
-#: transient) at 626 steps instead of 3,436.
 #: Event tolerance (on the step fraction, :attr:`SimulationSpec.event_tol`) of the runs.  Measured by
 #: the benchmark (dk2003, 100 runs of 1 s against DOP853 at rtol 1e-11): the largest relative error
 #: of the peak pitch rate is 5.04e-5 with 1e-12 and 1e-3, 5.2e-5 with 1e-2 (the one secant of the
 #: former batched integrator: 5.2e-5), 9.7e-5 with 1e-1; 1e-2 takes 1.4 trial steps per located event
 #: (1e-3: 2.2, 1e-12: 7.3).  Against 1e-12 it moves the columns by 2.4e-6 (relative, peak pitch rate).
 EVENT_TOL = 1e-2
-
-
-def rk4_dt(poles, t_end: float) -> float:
-    """Default first step [s] of the runs: :func:`supercav.simulate.closedloop.default_step` of the poles."""
-    return default_step(poles, t_end)[0]
 
 
 @dataclass(frozen=True)
@@ -65,8 +58,8 @@ class NonlinearSpec:
     t_end : float
         Simulated time [s], > 0 (the issue: 1 s).
     dt : float
-        First Runge-Kutta step [s], ``0 < dt <= t_end`` (every step with actuator lags or rate
-        limits, or with ``dt_growth = 1``); see :attr:`nodes`.
+        First Runge-Kutta step [s], ``0 < dt <= t_end`` (every step, shortened to divide ``t_end``,
+        with actuator lags or rate limits, or with ``dt_growth = 1``); see :attr:`nodes`.
     disturbance : tuple of (str, float)
         Initial offsets from the trim state, by state name [state units] (``[simulation]
         initial_*``; default ``w = 0.5 m/s``).
@@ -90,9 +83,13 @@ class NonlinearSpec:
         (``|lambda| dt = 0.25`` on the fastest nominal pole) the largest step has ``|lambda| h = 1.5``,
         inside the RK4 stability interval (2.785) with margin for faster samples; the fast mode is
         then resolved only where it is excited (the start), and stays damped elsewhere.  Ignored
-        (equal steps of ``dt``) when some actuator has a lag or a rate limit.
+        (equal steps of ``dt``) when some actuator has a lag or a rate limit; the problem
+        (:func:`supercav.montecarlo.evaluate.make_problem`) sets 1, 1, 0 where the one step rule
+        keeps equal steps (a planing model).
     event_tol : float
         Event location tolerance on the step fraction (:data:`EVENT_TOL`).
+    grid : str
+        The grid in words (:meth:`supercav.runs.StepChoice.grid_text`), for the summary and the run line.
     """
 
     t_end: float
@@ -107,6 +104,7 @@ class NonlinearSpec:
     dt_max_factor: float = DT_MAX_FACTOR
     hold_steps: int = HOLD_STEPS
     event_tol: float = EVENT_TOL
+    grid: str = ""
 
     def __post_init__(self):
         for name in ("t_end", "dt", "dt_growth", "dt_max_factor"):
@@ -135,7 +133,7 @@ class NonlinearSpec:
         for tau in self.time_constant:
             if not (math.isfinite(tau) and tau >= 0):
                 raise ValueError(f"nonlinear time_constant entries must be >= 0 [s], got {brief(tau)}")
-            if tau > 0 and self.steps_dt > tau:
+            if lag_shorter_than_step(tau, self.steps_dt):
                 raise ValueError(f"nonlinear dt = {self.steps_dt:g} s exceeds the actuator time constant {tau:g} s: "
                                  "the explicit RK4 step must be <= every actuator time_constant")
 
@@ -172,7 +170,7 @@ class NonlinearSpec:
                 nom = nominal[field][j]
                 if nom is None or (field == "time_constant" and nom == 0.0):
                     raise ValueError(f"{path}: the {field} of {ACTUATOR_INPUTS[j]} is unset in the nonlinear run")
-                if field == "time_constant" and not float(v) >= self.steps_dt:
+                if field == "time_constant" and not float(v) >= self.steps_dt:  # a lag of 0 too: it was set
                     raise ValueError(f"{path} = {float(v):.4g} s is shorter than the RK4 step {self.steps_dt:.4g} s "
                                      "of the nonlinear run")
 
@@ -191,25 +189,25 @@ class NonlinearSpec:
         """Number of steps, ``len(nodes) - 1``."""
         return len(self.nodes) - 1
 
-    def _grid(self) -> tuple:
-        """``(dt, dt_growth, dt_max_factor, hold_steps)`` of the :class:`SimulationSpec`: equal steps
-        ``t_end / ceil(t_end / dt)`` with an actuator state or no growth, else the growing grid."""
-        if self.actuator_state or self.dt_growth <= 1.0 or self.dt_max_factor <= 1.0:
-            return self.t_end / max(1, int(math.ceil(self.t_end / self.dt - 1e-9))), 1.0, 1.0, 0
-        return self.dt, self.dt_growth, self.dt_max_factor, int(self.hold_steps)
+    @property
+    def step(self) -> StepChoice:
+        """The grid as the one step rule's :class:`supercav.runs.StepChoice` (equal steps with an actuator state
+        or without growth: ``t_end / ceil(t_end / dt)``, else the growing grid)."""
+        grow = not self.actuator_state and self.dt_growth > 1.0 and self.dt_max_factor > 1.0
+        if not grow:
+            return StepChoice(self.dt, "", False, 0.0, 0.0)
+        return StepChoice(self.dt, "", True, 0.0, 0.0, "", self.dt_growth, self.dt_max_factor, int(self.hold_steps))
 
     @property
     def nodes(self) -> np.ndarray:
         """The step ends [s], ``0 = t_0 < t_1 < ... = t_end``."""
-        return step_nodes(self.t_end, *self._grid())
+        return self.step.nodes(self.t_end)
 
     def simulation_spec(self, actuators: tuple, limits) -> SimulationSpec:
         """The :class:`SimulationSpec` of a batch with the ``actuators`` (values per sample) and the
-        divergence bounds ``limits`` (N, n) [state units]."""
-        dt, growth, factor, hold = self._grid()
-        return SimulationSpec(t_end=self.t_end, dt=dt, actuators=actuators, divergence_limit=limits,
-                              dt_growth=growth, dt_max_factor=factor, hold_steps=hold,
-                              locate_kinks=bool(self.locate_kinks), event_tol=self.event_tol)
+        divergence bounds ``limits`` (N, n) [state units] (:func:`supercav.runs.run_spec`)."""
+        return run_spec(self.step, self.t_end, actuators=actuators, bounds=limits, locate_kinks=bool(self.locate_kinks),
+                        event_tol=self.event_tol)
 
 
 def _actuators(spec: NonlinearSpec, N: int, actuators) -> tuple:
@@ -244,7 +242,7 @@ def _actuators(spec: NonlinearSpec, N: int, actuators) -> tuple:
                  for L, r, t in zip(vals["deflection_limit"], vals["rate_limit"], vals["time_constant"]))
 
 
-def run_batch(model: PitchModel, x_trim, u_trim, K, spec: NonlinearSpec, actuators: dict | None = None) -> dict:
+def run_batch(model: PitchModel, x_trim, u_trim, controller, spec: NonlinearSpec, actuators: dict | None = None) -> dict:
     """Integrate all samples of ``model`` from ``x_trim + disturbance``; returns the :data:`NONLINEAR_COLUMNS`.
 
     Parameters
@@ -255,8 +253,9 @@ def run_batch(model: PitchModel, x_trim, u_trim, K, spec: NonlinearSpec, actuato
     x_trim : ndarray (N, n)
     u_trim : ndarray (N, 2)
         Trim deflections [rad], also the initial actuator positions.
-    K : ndarray (2, n) or (N, 2, n)
-        Gain over all states (one per sample for a gain schedule).
+    controller : Controller
+        The nominal design; its :meth:`~supercav.control.design.Controller.policy` closes every loop (a gain
+        schedule at each sample's measured speed, or its operating speed at constant speed, and its sigma).
     spec : NonlinearSpec
     actuators : dict, optional
         Per-sample actuator values in place of the spec's: ``{field: [entry per input]}``, field
@@ -275,15 +274,13 @@ def run_batch(model: PitchModel, x_trim, u_trim, K, spec: NonlinearSpec, actuato
     """
     N, n = x_trim.shape
     names = model.state_names
-    x0 = x_trim.copy()
-    for name, val in spec.disturbance:
-        if name not in names:
-            raise ValueError(f"nonlinear disturbance of unknown state {name!r}; states are {names}")
-        x0[:, names.index(name)] += val
+    x0 = initial_state(names, x_trim, spec.disturbance, what="nonlinear disturbance of")
     acts = _actuators(spec, N, actuators)
     bound = np.broadcast_to(model.bounds(), (N, n)).copy()  # per sample: the speed bounds follow its u0
-    res = simulate_closed_loop(model, x0, linear_state_feedback(K, x_trim, u_trim),
-                               spec.simulation_spec(acts, bound), u_trim=u_trim)
+    op = model.op
+    policy = controller.policy(x_trim, u_trim, speed=np.broadcast_to(op.speed, (N,)).astype(float),
+                               sigma=np.broadcast_to(op.sigma, (N,)).astype(float))
+    res = simulate_closed_loop(model, x0, policy, spec.simulation_spec(acts, bound), u_trim=u_trim)
     iw, iq = names.index("w"), names.index("q")
     dev_w = np.abs(res.x[:, :, iw] - x_trim[:, iw, None])
     dev_q = np.abs(res.x[:, :, iq] - x_trim[:, iq, None])

@@ -53,14 +53,16 @@ class MonteCarloSettings:
     nonlinear_t_end : float
         Simulated time of the ``--nonlinear`` runs [s], > 0 (default 1 s).
     nonlinear_dt : float or None
-        Their first Runge-Kutta step [s]; None: from the fastest nominal closed-loop pole and every
-        actuator lag (:func:`supercav.montecarlo.evaluate.make_problem`).
+        Their Runge-Kutta step [s], taken in equal steps (shortened to divide the run); None: the one step
+        rule of every closed-loop run (:func:`supercav.runs.choose_step`: the fastest nominal closed-loop
+        and contact pole, every actuator lag; :func:`supercav.montecarlo.evaluate.make_problem`).
     nonlinear_dt_growth, nonlinear_dt_max_factor : float
-        The step grid after the hold: each step this times the last (>= 1; 1 = equal steps), at most
-        this times ``nonlinear_dt`` (>= 1).
+        The default grid after the hold: each step this times the last (>= 1; 1 = equal steps), at most
+        this times the first step (>= 1).
     nonlinear_hold_steps : int
-        Steps of ``nonlinear_dt`` before the growth, >= 0.  The grid settings are ignored (equal steps)
-        when some actuator has a lag or a rate limit.
+        Steps of the first step before the growth, >= 0.  The grid settings apply where the one step rule
+        lets the grid grow: not with a given ``nonlinear_dt``, an actuator lag or rate limit, or a planing
+        model (equal steps; the summary and the run line say which grid was used).
     """
 
     step_input: str = "delta_c"

@@ -215,7 +215,7 @@ def summarize(columns: dict, problem, n: int, seed: int) -> dict:
         spec = problem.nonlinear
         div = np.asarray(columns["nl_diverged"], dtype=bool) & valid
         extra["nonlinear"] = {
-            "t_end_s": spec.t_end, "dt_s": spec.dt, "disturbance": dict(spec.disturbance),
+            "t_end_s": spec.t_end, "dt_s": spec.dt, "grid": spec.grid, "disturbance": dict(spec.disturbance),
             "deflection_limit_rad": list(spec.deflection_limit), "runs": nv, "diverged": int(div.sum()),
             "probability_diverged": (int(div.sum()) / nv) if nv else None,
             "ci95_diverged": list(wilson_interval(int(div.sum()), nv)) if nv else None,

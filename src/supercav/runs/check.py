@@ -1,4 +1,4 @@
-"""A closed-loop run checked against the range of its model (``simulate`` and the hardware study).
+"""A closed-loop run checked against the range of its model (every closed-loop run, :mod:`supercav.runs`).
 
 Three questions every run answers, so that a run that leaves its model cannot pass for a result:
 
@@ -28,7 +28,7 @@ import numpy as np
 from supercav.trimming import MAX_TRIM_DEFLECTION
 
 __all__ = ["STATE_UNITS", "MAX_DEFLECTION", "PLANING_MAX_IMMERSION", "RunCheck", "check_run", "first_crossing", "divergence",
-           "transom_immersion", "deflection_bound_reason"]
+           "transom_immersion", "deflection_bound_reason", "run_outcome"]
 
 #: Largest deflection [rad] inside the range of the surface force model: the 45 deg at which
 #: ``C cos(e) sin(e)`` of [Cao2011, eqs. 1, 7] peaks; one bound with the trim's.
