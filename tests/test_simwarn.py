@@ -300,7 +300,14 @@ def test_hardware_section_times_diverged_runs_and_states_its_steps():
     assert ideal_sampled["left_model_t_s"] is not None and max(ideal_sampled["peak_deflection_deg"].values()) > 45
     text = "\n".join(hardware_markdown(_hardware_block(SimpleNamespace(hardware=h)), 124.0))
     assert "passed the bound 24.8 m/s" in text and "24.8 | 24.8" not in text
-    assert "Steps: |lambda| dt" in text
+    # each case's grid: the ideal continuous one grows (nothing re-excites its fast mode), the others are equal
+    assert ("Steps (the one step rule of every closed-loop run, supercav.runs.choose_step, as `simulate`): ideal, "
+            "continuous: ") in text
+    assert out["ideal, continuous"]["grid"].split(" steps from ")[1].startswith(f"{out['ideal, continuous']['dt_s']:.3g} s growing")
+    for label in ("actuators, continuous", "ideal, sampled at 1000 Hz", "actuators, sampled at 1000 Hz"):
+        assert " equal steps of " in out[label]["grid"] and f"{label}: {out[label]['grid']}" in text
+    assert "equal because of an actuator lag or rate limit" in out["actuators, continuous"]["grid"]
+    assert out["ideal, sampled at 1000 Hz"]["grid"].endswith("equal because of sample-and-hold")
 
 
 # -- item 13: figures ------------------------------------------------------------------------------------

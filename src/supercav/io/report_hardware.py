@@ -56,7 +56,7 @@ def hardware_markdown(hb: dict, speed: float) -> list[str]:
          f"{st['control_rate_hz']:g} Hz (defaults justified in docs/hardware.md). Each run is repeated at half its "
          "step; a diverged run is timed where it passed its bound (its peak is that bound, not a measurement).", "",
          "| case | outcome | peak dw [m/s] | final dw [m/s] | peak deflection delta_c, delta_f [deg] | saturated "
-         "| step [us] | at half the step |", "|---|---|---|---|---|---|---|---|"]
+         "| first step [us] | at half the step |", "|---|---|---|---|---|---|---|---|"]
     for label, o in cases.items():
         pk = o["peak_deflection_deg"] or {}
         dw = "-" if o["peak_dw_m_s"] is None else f"{o['peak_dw_m_s']:.3g}"
@@ -65,8 +65,8 @@ def hardware_markdown(hb: dict, speed: float) -> list[str]:
         same = "-" if chk is None else ("same outcome" if chk["same_outcome"] else "**outcome changes**")
         L.append(f"| {label} | {case_outcome(o)} | {dw} | {fw} | {', '.join(f'{v:.4g}' for v in pk.values())} | "
                  f"{'yes' if o['saturated'] else 'no'} | {1e6 * o['dt_s']:.3g} | {same} |")
-    reasons = sorted({o["dt_reason"] for o in cases.values()})
-    L += ["", "Steps: " + "; ".join(reasons) + " (supercav.simulate.closedloop.default_step, as `simulate`).", ""]
+    L += ["", "Steps (the one step rule of every closed-loop run, supercav.runs.choose_step, as `simulate`): "
+          + "; ".join(f"{label}: {o['grid']}" for label, o in cases.items()) + ".", ""]
     for label, o in cases.items():
         notes = list(o["warnings"])
         if o["step_check"] is not None and not o["step_check"]["same_outcome"]:

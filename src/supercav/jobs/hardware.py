@@ -59,6 +59,8 @@ class HardwareCase:
         Peak deflections, the hull against the cavity wall (:func:`supercav.runs.check_run`).
     bounds : ndarray
         Divergence bounds per state [state units].
+    grid : str
+        The step grid in words (:meth:`supercav.runs.StepChoice.grid_text`).
     """
 
     label: str
@@ -70,6 +72,7 @@ class HardwareCase:
     step_check: StepCheck | None = None
     run_check: RunCheck | None = None
     bounds: np.ndarray | None = None
+    grid: str = ""
 
     @property
     def saturated(self) -> bool:
@@ -103,7 +106,7 @@ class HardwareCase:
                 "cavity_wall_crossing_t_s": None if rc is None else rc.wall_crossing_t,
                 "left_model_t_s": left,
                 "warnings": [] if rc is None else list(rc.warnings),
-                "dt_s": self.dt, "dt_reason": self.dt_reason,
+                "dt_s": self.dt, "dt_reason": self.dt_reason, "grid": self.grid,
                 "step_check": None if self.step_check is None else {
                     "same_outcome": self.step_check.same_outcome, "message": self.step_check.message},
                 "saturated": self.saturated,
@@ -191,6 +194,6 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
         run = run_closed_loop(tp.model, tp.x, tp.u, ctrl, t_run, offsets=(("w", hw["disturbance_w"]),),
                               actuators=acts, control_period=period, check_step=True, ideal_actuators=False)
         cases.append(HardwareCase(label, period, acts, run.result, run.step.dt, run.step.reason, run.step_check,
-                                  run.check, div))
+                                  run.check, div, run.step.grid_text(t_run)))
     return HardwareStudy(K, poles, margins, zoh, zoh_delay, 1.0 / dmin, printed, bandwidth, lim / gain_w, hw, cases,
                          tp.x.copy())
