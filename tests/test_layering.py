@@ -19,7 +19,7 @@ PKG = SRC / "supercav"
 #: Layers, lowest first: a module may import its own layer and those below it only.
 LAYERS = [
     ("supercav._validate", "supercav._atomic", "supercav._progress", "supercav._lazy", "supercav.limits"),
-    ("supercav.hydro", "supercav.vehicle"),
+    ("supercav.hydro", "supercav.vehicle", "supercav.rigidbody"),
     ("supercav.eom", "supercav.jacobian"),
     ("supercav.trimming", "supercav.linearization"),
     ("supercav.simulate",),

@@ -711,7 +711,7 @@ def test_controllability_scale_relative():
 
 
 def test_core_place_zero_column_relative():
-    from supercav.control.core import place as core_place
+    from supercav.control.placement import place as core_place
     A, B, P = BN["BN1"]
     core_place(A, B * 1e77, P)                              # regression: "B is zero" before
     Bz = B.copy()
@@ -724,7 +724,7 @@ def test_core_place_zero_column_relative():
 def test_complex_system_refused(which):
     # regression: the imaginary part was dropped with only numpy's ComplexWarning
     from supercav.control.core import controllability
-    from supercav.control.core import place as core_place
+    from supercav.control.placement import place as core_place
     A, B, P = BN["BN1"]
     A, B = A.astype(complex), B.astype(complex)
     if which == "A":

@@ -30,7 +30,8 @@ import pytest
 
 from supercav.control.analysis import (closed_loop_steps, frozen_time_stability, sampled_closed_loop,
                                        sampled_period_limit)
-from supercav.control.core import controllability, loop_margins, lqr, normal_form_poles, place
+from supercav.control.core import controllability, loop_margins, lqr, normal_form_poles
+from supercav.control.placement import place
 from supercav.control.design import Controller, DesignSpec, controller_from_data, design_controller
 from supercav.control.placement import place as engine_place
 from supercav.control.placement import place_batch, robustness

@@ -198,7 +198,7 @@ def test_the_hull_through_the_wall_is_flagged_without_planing():
     v = job.trim.model.vehicle
     wet = PitchModel(dataclasses.replace(v, components=dataclasses.replace(v.components, planing="benchmark")),
                      job.trim.model.op)
-    h = runcheck.transom_immersion(job.trim.model, job.result.outputs["transom_offset_m"])
+    h = job.trim.model.immersion(job.result.outputs["transom_offset_m"])
     hs = wet.switching(job.result.x)
     assert np.allclose(h, hs, rtol=0, atol=1e-12)
     # the time and the peak from h' of the recorded states: its first zero, linear between the two records

@@ -48,14 +48,14 @@ import numpy as np
 
 from supercav._validate import as_value, finite, finite_array, is_batch, require, stack_last, take_samples
 from supercav.jacobian import force_partials, jacobian
+from supercav.rigidbody import rigid_body_rates
 from supercav.hydro.cavity import cavity_length
-from supercav.hydro.planing import PlaningForce, planing_force
+from supercav.hydro.planing import PlaningForce, immersion, planing_force
 from supercav.hydro.surface import (SurfaceForce, linear_surface_force, linear_surface_terms, surface_force,
                                     surface_terms)
 from supercav.vehicle import OperatingPoint, Vehicle
 
-__all__ = ["STATE_NAMES", "CONSTANT_SPEED_STATES", "INPUT_NAMES", "PitchModel", "Evaluation", "rigid_body_rates",
-           "gravity_components", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
+__all__ = ["STATE_NAMES", "CONSTANT_SPEED_STATES", "INPUT_NAMES", "PitchModel", "Evaluation", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
 
 #: States of the ``speed = "dynamic"`` model (the paper's full pitch plane).
 STATE_NAMES = ("u", "w", "q", "theta", "z")
@@ -71,49 +71,6 @@ BOUND_Q = 100.0
 BOUND_THETA = np.pi / 2
 BOUND_U_OVER_SPEED = 10.0
 BOUND_Z = 1e3
-
-
-def gravity_components(g, theta, small_angle: bool):
-    """Body-axis components ``(g_x, g_z)`` of gravity [m/s^2] at pitch ``theta`` [rad]: ``(g sin theta,
-    g cos theta)``, or ``(g theta, g)`` with small-angle kinematics (the module docstring).  The one place
-    the gravity split is written: the rates and the trim residuals use it alike."""
-    if small_angle:
-        return g * theta, g
-    return g * np.sin(theta), g * np.cos(theta)
-
-
-def rigid_body_rates(p, g, m, iy, ub, w, q, theta, fx, fz_c, fz_f, fz_p):
-    """The equations of the module docstring, for floats or arrays over samples alike.
-
-    Parameters
-    ----------
-    p : PitchModel
-        Supplies the stations ``x_c, x_f, x_t, x_ref`` [m, body x from the CG, positive forward; numbers or
-        arrays], ``thrust`` [N], ``small_angle`` and ``dynamic_speed``.
-    g, m, iy : float or ndarray
-        Gravity [m/s^2], mass [kg], pitch inertia [kg m^2].
-    ub, w, q, theta : float or ndarray
-        Axial speed [m/s], reference-point heave velocity [m/s], pitch rate [rad/s],
-        pitch angle [rad].
-    fx : float or ndarray
-        Hydrodynamic body-x force [N] (without thrust).
-    fz_c, fz_f, fz_p : float or ndarray
-        Body-z forces of the cavitator (3), the fins (9) and the planing [N].
-
-    Returns
-    -------
-    fz, moment, udot, wdot, qdot, zdot
-        Total body-z force (12) [N], pitching moment (10)-(11) [N m] and the rates
-        (``udot`` is that of the dynamic-speed model: the constant-speed one ignores it).
-    """
-    fz = fz_c + fz_f + fz_p                                   # eq. (12): (3) + (9) + planing
-    moment = -p.x_c * fz_c - p.x_f * fz_f - p.x_t * fz_p     # eqs. (10) + (11) + planing
-    gx, gz = gravity_components(g, theta, p.small_angle)
-    zdot = w - ub * theta if p.small_angle else -ub * np.sin(theta) + w * np.cos(theta)
-    qdot = moment / iy
-    wdot = fz / m + q * ub + gz - p.x_ref * qdot
-    udot = (fx + p.thrust) / m - q * (w + q * p.x_ref) - gx if p.dynamic_speed else 0.0 * ub
-    return fz, moment, udot, wdot, qdot, zdot
 
 
 @dataclass(frozen=True)
@@ -134,6 +91,9 @@ class Evaluation:
         Pitching moment about the CG [N m].
     transom_offset : float or ndarray
         Offset ``d`` of the transom from its cavity section [m] (planing geometry).
+    weight_x, weight_z : float or ndarray
+        Body-axis components of the weight in the rates, ``m g_x`` and ``m g_z`` [N] (:func:`rigid_body_rates`):
+        the trim balances ``F_z + m g_z`` (eq. 14) and the thrust ``-F_x + m g_x``.
     """
 
     xdot: np.ndarray
@@ -144,6 +104,8 @@ class Evaluation:
     fx: object
     moment: object
     transom_offset: object
+    weight_x: object = 0.0
+    weight_z: object = 0.0
 
 
 def _at(value, i):
@@ -395,11 +357,12 @@ class PitchModel:
         d = self._offset(ub, w_c, x, x_delayed)
         pl = self._planing(d, ub, partials)
         fx = cav.fx + fin.fx
-        fz, moment, udot, wdot, qdot, zdot = rigid_body_rates(self, g, m, iy, ub, w, q, theta, fx, cav.fz, fin.fz,
-                                                              pl.fz)
+        fz, moment, udot, wdot, qdot, zdot, gx, gz = rigid_body_rates(self, g, m, iy, ub, w, q, theta, fx, cav.fz,
+                                                                      fin.fz, pl.fz)
         xdot = self._pack(udot, wdot, qdot, q, zdot)
         return Evaluation(xdot=xdot, cavitator=cav, fins=fin, planing=pl, fz=as_value(fz), fx=as_value(fx),
-                          moment=as_value(moment), transom_offset=as_value(d))
+                          moment=as_value(moment), transom_offset=as_value(d), weight_x=as_value(m * gx),
+                          weight_z=as_value(m * gz))
 
     def _rates(self, x, u, x_delayed=None):
         v = self.vehicle
@@ -407,7 +370,7 @@ class PitchModel:
         w_cg = w + q * self.x_ref
         cav, fin, w_c = self._surfaces(ub, w_cg, q, u, False)
         fz_p = self._planing(self._offset(ub, w_c, x, x_delayed), ub, False).fz if self.planing else 0.0
-        _, _, udot, wdot, qdot, zdot = rigid_body_rates(self, v.water.gravity, v.mass.mass, v.mass.pitch_inertia, ub,
+        _, _, udot, wdot, qdot, zdot, _, _ = rigid_body_rates(self, v.water.gravity, v.mass.mass, v.mass.pitch_inertia, ub,
                                                         w, q, theta, cav[0] + fin[0], cav[1], fin[1], fz_p)
         return self._pack(udot, wdot, qdot, q, zdot)
 
@@ -431,9 +394,26 @@ class PitchModel:
             return self._rates(x[0], u.reshape(-1, 2)[0], xd.reshape(-1, x.shape[1])[0])[None, :]
         return self._rates(x, u, xd)
 
-    def _immersion(self, d):
+    def cavitator_heave(self, x):
+        """Heave velocity of the cavitator ``w_c = w_cg - q x_c`` [m/s] (eq. 27) at state(s) ``x``."""
+        ub, w, q, theta, z = self.unpack(np.asarray(x, dtype=float))
+        return as_value(w + q * self.x_ref - q * self.x_c)
+
+    def transom_offset(self, x):
+        """Offset ``d = L_t w_c / u`` [m] of the transom from its cavity section (the quasi-steady cavity, centred
+        on the cavitator's path; positive down) at state(s) ``x``; with cavity memory see :meth:`evaluate`."""
+        ub = self.unpack(np.asarray(x, dtype=float))[0]
+        return as_value(self._offset(ub, self.cavitator_heave(x), x, None))
+
+    def immersion(self, offset):
+        """Transom immersion ``h' = |d|/R - (R_c - R)/R`` [-] of an offset ``d`` [m]
+        (:func:`supercav.hydro.planing.immersion`; positive: the hull through the cavity wall)."""
+        return as_value(immersion(offset, self.vehicle.body.radius, self.cavity_radius_transom)[1])
+
+    def offset_at(self, h):
+        """The transom offset ``|d|`` [m] of an immersion ``h'`` [-]: the inverse of :meth:`immersion`."""
         R = self.vehicle.body.radius
-        return np.abs(d) / R - (self.cavity_radius_transom - R) / R
+        return as_value((h + (self.cavity_radius_transom - R) / R) * R)
 
     def switching(self, x):
         """Planing contact boundary: ``h'`` (positive in contact), for event location, shape () or (N,).
@@ -445,16 +425,14 @@ class PitchModel:
             return -1.0 if x.ndim == 1 else -np.ones(x.shape[:-1])
         if self._one_row(x):
             return np.array([self.switching(x[0])])
-        ub, w, q, theta, z = self.unpack(x)
-        w_c = w + q * self.x_ref - q * self.x_c
-        return as_value(self._immersion(self.vehicle.transom_distance * w_c / ub))
+        return self.immersion(self.transom_offset(x))
 
     def switching_delayed(self, x, x_delayed):
         """:meth:`switching` with cavity memory: immersion from the delayed cavity section."""
         x = np.asarray(x, dtype=float)
         if not self.planing:
             return -1.0 if x.ndim == 1 else -np.ones(x.shape[:-1])
-        return as_value(self._immersion(self._delayed_offset(x, np.asarray(x_delayed, dtype=float))))
+        return self.immersion(self._delayed_offset(x, np.asarray(x_delayed, dtype=float)))
 
     def outputs(self, x, u) -> dict:
         """Named outputs for simulation records: planing force [N], immersion, contact, transom offset [m],

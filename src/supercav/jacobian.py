@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from supercav.rigidbody import gravity_partials
+
 __all__ = ["force_partials", "jacobian"]
+
 
 
 def force_partials(model, x, u):
@@ -65,12 +68,11 @@ def jacobian(model, x, u) -> tuple[np.ndarray, np.ndarray]:
     ub, w, q, theta, z = model.unpack(x)
     w_cg = w + q * model.x_ref
     lead = np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1], np.shape(ub), np.shape(Fz[0]))
+    dgx, dgz = gravity_partials(g, theta, model.small_angle)
     if model.small_angle:
-        dgx, dgz = g, 0.0
         dz = {"u": -theta, "w": 1.0, "theta": -ub}
     else:
         st, ct = np.sin(theta), np.cos(theta)
-        dgx, dgz = g * ct, -g * st
         dz = {"u": -st, "w": ct, "theta": -ub * ct - w * st}
     # derivatives of (qdot, w_cg_dot, udot) over (u_b, w_cg, q, dc, df)
     qd = [a / iy for a in M]

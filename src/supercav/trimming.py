@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from supercav._validate import brief, as_value, require
-from supercav.eom import INPUT_NAMES, PitchModel, gravity_components
+from supercav.eom import INPUT_NAMES, PitchModel
+from supercav.rigidbody import gravity_partials
 
 INPUT_INDEX = {name: i for i, name in enumerate(INPUT_NAMES)}
 
@@ -179,14 +180,13 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
         x, u = unpack(p)
         ev, dFz, dM, _ = model.force_partials(x, u)
         theta = x[..., ith]
-        gz = gravity_components(g, theta, model.small_angle)[1]
-        res = np.stack(np.broadcast_arrays(ev.fz + m * gz, ev.moment), axis=-1)
+        res = np.stack(np.broadcast_arrays(ev.fz + ev.weight_z, ev.moment), axis=-1)   # eq. (14), the model's weight
         cols = []
         for name in free:
             if name == "w":  # d/dw of the state: w_cg (q = 0), and theta = atan(w/u0) in the weight term
                 u0 = model.op.speed
                 dth = 1.0 / u0 if model.small_angle else u0 / (u0**2 + x[..., iw] ** 2)
-                dgz = 0.0 if model.small_angle else -g * np.sin(theta) * dth
+                dgz = gravity_partials(g, theta, model.small_angle)[1] * dth
                 cols.append((dFz[1] + m * dgz, dM[1]))
             else:
                 k = 3 + INPUT_INDEX[name]
@@ -244,13 +244,10 @@ def trim(model: PitchModel, *, free=("delta_c", "delta_f"), inputs=None, w=0.0,
     ev = model.evaluate(x, u, partials=False, check=False)
     tmodel = model
     if model.dynamic_speed:
-        theta = x[..., ith]
         # the thrust balances the axial force and the weight's axial component (the udot of rigid_body_rates)
-        tmodel = model.with_thrust(as_value(-ev.fx + m * gravity_components(g, theta, model.small_angle)[0]))
+        tmodel = model.with_thrust(as_value(-ev.fx + ev.weight_x))
         ev = tmodel.evaluate(x, u, partials=False, check=False)
-    theta = x[..., ith]
-    gz = gravity_components(g, theta, model.small_angle)[1]
-    residual_out = np.stack(np.broadcast_arrays(ev.fz + m * gz, ev.moment), axis=-1)
+    residual_out = np.stack(np.broadcast_arrays(ev.fz + ev.weight_z, ev.moment), axis=-1)
     if tmodel.dynamic_speed:
         residual_out = np.concatenate([(ev.xdot[..., 0] * m)[..., None], residual_out], axis=-1)
     return TrimPoint(

@@ -6,8 +6,8 @@ from supercav._lazy import lazy_names
 #: controllers (:mod:`supercav.control.names`) without importing scipy.
 _LAZY = {
     **dict.fromkeys(("Controllability", "LoopMargins", "LQRResult", "closed_loop", "controllability", "loop_margins",
-                     "lqr", "normal_form_poles", "place"), "supercav.control.core"),
-    "Placement": "supercav.control.placement",
+                     "lqr", "normal_form_poles"), "supercav.control.core"),
+    **dict.fromkeys(("Placement", "place"), "supercav.control.placement"),
 }
 
 __all__ = ["Controllability", "Placement", "controllability", "place", "closed_loop", "normal_form_poles",

@@ -27,7 +27,6 @@ import scipy.linalg as sla
 from supercav._validate import finite_array
 from supercav.control.placement import Placement
 from supercav.control.placement._common import check_real, maxabs, pow2, show
-from supercav.control.placement import place as _engine_place
 
 __all__ = ["Controllability", "Placement", "controllability", "place", "closed_loop",
            "normal_form_poles", "LQRResult", "lqr", "LoopMargins", "loop_margins", "bryson_weights",
@@ -140,78 +139,6 @@ def controllability(A, B, *, tol: float = 1e-10) -> Controllability:
             bad.append(complex(mu * fa))
     return Controllability(rank=rank, n=n, controllable=not bad, cond=cond,
                            pbh_margin=float(min(margins)), uncontrollable_modes=bad)
-
-
-def place(A, B, poles, *, state_names=None, input_names=None, **options) -> Placement:
-    """Robust pole placement for ``u = -K x``: ``eig(A - B K) = poles``.
-
-    The engine is :func:`supercav.control.placement.place` (KNV/Tits-Yang-type sweeps in
-    subspace coordinates, a kappa_2 refinement, the exact rank(B) = n and
-    rank(B) = 1 cases, a flagged Schur-type fallback for a pole repeated more
-    than rank(B) times); this wrapper adds the check that every input acts on
-    the model, with the input's name in the message.
-
-    Parameters
-    ----------
-    A : array_like, shape (n, n)
-    B : array_like, shape (n, m)
-    poles : sequence of complex
-        Requested closed-loop poles [rad/s]; complex ones in conjugate pairs.
-    state_names, input_names : sequence of str, optional
-        Names of the states and inputs: kept on the result (with its alternatives) and used in
-        error messages.
-    **options
-        Passed to :func:`supercav.control.placement.place` (``method``, ``maxiter``,
-        ``uncontrollable="keep"`` for partial placement, ...).
-
-    Returns
-    -------
-    Placement
-        The most robust gain; ``alternatives`` holds any other equally robust one
-        (ranked by ``||K||_F``, the secondary criterion: least control effort).
-
-    Raises
-    ------
-    ValueError
-        Bad shapes or values, poles not in conjugate pairs or of the wrong
-        number, an input with no effect (a zero column of B), or an
-        uncontrollable mode (named).
-
-    Examples
-    --------
-    >>> pl = place([[0, 1], [0, 0]], [[0], [1]], [-1, -2])
-    >>> pl.K.round(6).tolist()
-    [[2.0, 3.0]]
-    """
-    A, B = _check_ab(check_real("A", A), check_real("B", B))
-    n, m = B.shape
-    names = list(input_names) if input_names is not None else [f"input {j}" for j in range(m)]
-    if len(names) != m:
-        raise ValueError(f"input_names must name the {m} inputs (columns of B), got {len(names)} names")
-    # a column at the rounding level of B's largest entries acts on nothing (relative test: the
-    # engine's rank of B ignores it too); B scaled by a power of two first, so no norm overflows
-    Bs = B / pow2(maxabs(B))
-    cn = np.linalg.norm(Bs, axis=0)
-    floor = max(n, m) * np.finfo(float).eps * (np.linalg.norm(Bs, 2) if Bs.any() else 0.0)
-    for j in range(m):
-        if not cn[j] > floor:
-            raise ValueError(
-                f"{names[j]} has no effect on the model (its column of B is zero"
-                f"{'' if cn[j] == 0 else f' at the rounding level of B, norm {np.linalg.norm(B[:, j]):.3g}'}): "
-                f"the system is not controllable by {names[j]}"
-            )
-    with warnings.catch_warnings(record=True) as rec:    # the engine's warnings, re-issued at the caller
-        warnings.simplefilter("always")
-        pl = _engine_place(A, B, poles, **options)
-    for w in rec:
-        warnings.warn(w.message, w.category, stacklevel=2)
-    if state_names is not None and len(state_names) != n:
-        raise ValueError(f"state_names must name the {n} states (rows of A), got {len(state_names)} names")
-    if state_names is None and input_names is None:
-        return pl
-    keep = dict(state_names=tuple(state_names) if state_names is not None else (),
-                input_names=tuple(names) if input_names is not None else ())
-    return dataclasses.replace(pl, alternatives=[dataclasses.replace(a, **keep) for a in pl.alternatives], **keep)
 
 
 def closed_loop(A, B, K) -> np.ndarray:

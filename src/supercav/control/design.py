@@ -19,7 +19,8 @@ import numpy as np
 
 from supercav._validate import brief
 from supercav.control.names import CONTROLLERS
-from supercav.control.core import BRYSON_INPUT_SCALE, BRYSON_STATE_SCALE, bryson_weights, loop_margins, lqr, place
+from supercav.control.core import BRYSON_INPUT_SCALE, BRYSON_STATE_SCALE, bryson_weights, loop_margins, lqr
+from supercav.control.placement import place
 from supercav.control.schedule import GainSchedule, ScheduledStateFeedback, schedule_from_data
 from supercav.simulate.closedloop import constant_policy, linear_state_feedback
 

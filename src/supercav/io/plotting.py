@@ -17,8 +17,7 @@ import numpy as np  # noqa: E402
 from supercav.hydro.cavity import cavity_radius  # noqa: E402
 from supercav.io.files import atomic_path  # noqa: E402
 from supercav.control.analysis import ClosedLoopSteps, OpenLoop, time_unit  # noqa: E402
-from supercav.runs.check import (MAX_DEFLECTION, PLANING_MAX_IMMERSION, divergence, first_crossing,  # noqa: E402
-                                    transom_immersion)
+from supercav.runs.check import MAX_DEFLECTION, PLANING_MAX_IMMERSION, check_run, divergence  # noqa: E402
 
 __all__ = ["plot_open_loop", "plot_closed_loop", "plot_time_histories", "plot_side_view", "save_figure"]
 
@@ -218,8 +217,7 @@ def plot_side_view(model, result, times, path, *, title: str | None = None) -> P
         k = int(np.argmin(np.abs(result.t - tk)))
         x = result.x[k]
         ub, w, q, theta, z = model.unpack(x)
-        w_c = w + q * model.x_ref - q * model.x_c
-        alpha = np.arctan2(w_c, ub)
+        alpha = np.arctan2(model.cavitator_heave(x), ub)
         ca, sa = np.cos(alpha), np.sin(alpha)
 
         def to_z(s_, r_):  # body axes (aft, radial up) -> drawing (aft, z down)
@@ -240,7 +238,7 @@ def plot_side_view(model, result, times, path, *, title: str | None = None) -> P
             extent = max(extent, float(np.max(np.abs(fz))))
         out = model.outputs(x, result.u[k])
         d = float(np.ravel(out["transom_offset_m"])[0])
-        h = float(np.ravel(transom_immersion(model, d))[0])
+        h = float(np.ravel(model.immersion(d))[0])
         if h > 0:
             side = 1.0 if d > 0 else -1.0  # offset down: the lower wall (z > 0)
             px, pz = to_z(lt, -side * v.body.radius)
@@ -265,12 +263,12 @@ def plot_side_view(model, result, times, path, *, title: str | None = None) -> P
         div = divergence(result, model.bounds())
         if div is not None:
             notes.append(f"diverged at t = {div[0]:.4g} s" + (f" (|{div[1]}| passed its bound)" if div[1] else ""))
-        if "transom_offset_m" in result.outputs:
-            h = transom_immersion(model, result.outputs["transom_offset_m"])
-            if not model.planing and (wall := first_crossing(result.t, h, 0.0)) is not None:
-                notes.append(f"hull through the cavity wall from t = {wall:.4g} s")
-            if model.planing and (deep := first_crossing(result.t, h, PLANING_MAX_IMMERSION)) is not None:
-                notes.append(f"planing beyond its formula (h' > {PLANING_MAX_IMMERSION:g}) from t = {deep:.4g} s")
+        rc = check_run(model, result)   # the times of the run's own check, not a second reckoning of them
+        if rc.wall_crossing_t is not None:
+            notes.append(f"hull through the cavity wall from t = {rc.wall_crossing_t:.4g} s")
+        if rc.planing_beyond_t is not None:
+            notes.append(f"planing beyond its formula (h' > {PLANING_MAX_IMMERSION:g}) from t = "
+                         f"{rc.planing_beyond_t:.4g} s")
         if notes:
             title += "\n" + "; ".join(notes)
     fig.suptitle(title, fontsize=10)

@@ -8,12 +8,12 @@
 """
 
 from supercav.runs.check import (MAX_DEFLECTION, PLANING_MAX_IMMERSION, STATE_UNITS, RunCheck, check_run,
-                                 deflection_bound_reason, divergence, first_crossing, run_outcome, transom_immersion)
+                                 deflection_bound_reason, divergence, first_time_above, run_outcome)
 from supercav.runs.compare import PEAK_TOLERANCE, StepCheck, compare_runs
 from supercav.runs.setup import (CONTACT_IMMERSION, ClosedLoopRun, StepChoice, choose_step, contact_poles,
                                  initial_state, lag_shorter_than_step, run_closed_loop, run_spec)
 
 __all__ = ["MAX_DEFLECTION", "PLANING_MAX_IMMERSION", "STATE_UNITS", "RunCheck", "check_run", "deflection_bound_reason",
-           "divergence", "first_crossing", "run_outcome", "transom_immersion", "PEAK_TOLERANCE", "StepCheck",
+           "divergence", "first_time_above", "run_outcome", "PEAK_TOLERANCE", "StepCheck",
            "compare_runs", "CONTACT_IMMERSION", "ClosedLoopRun", "StepChoice", "choose_step", "contact_poles",
            "initial_state", "lag_shorter_than_step", "run_closed_loop", "run_spec"]

@@ -27,8 +27,8 @@ import numpy as np
 
 from supercav.trimming import MAX_TRIM_DEFLECTION
 
-__all__ = ["STATE_UNITS", "MAX_DEFLECTION", "PLANING_MAX_IMMERSION", "RunCheck", "check_run", "first_crossing", "divergence",
-           "transom_immersion", "deflection_bound_reason", "run_outcome"]
+__all__ = ["STATE_UNITS", "MAX_DEFLECTION", "PLANING_MAX_IMMERSION", "RunCheck", "check_run", "first_time_above", "divergence",
+           "deflection_bound_reason", "run_outcome"]
 
 #: Largest deflection [rad] inside the range of the surface force model: the 45 deg at which
 #: ``C cos(e) sin(e)`` of [Cao2011, eqs. 1, 7] peaks; one bound with the trim's.
@@ -63,7 +63,7 @@ def deflection_bound_reason(components) -> str:
 STATE_UNITS = {"u": "m/s", "w": "m/s", "q": "rad/s", "theta": "rad", "z": "m"}
 
 
-def first_crossing(t, y, level: float):
+def first_time_above(t, y, level: float):
     """First time [s] at which ``y`` exceeds ``level`` (linear between samples), or None."""
     y = np.asarray(y, dtype=float)
     above = y > level
@@ -83,7 +83,7 @@ def divergence(result, bounds):
     if not result.stopped:
         return None
     bounds = np.broadcast_to(np.asarray(bounds, dtype=float), (len(result.state_names),))
-    hits = [(first_crossing(result.t, np.abs(result.x[:, k]), bounds[k]), s, float(bounds[k]))
+    hits = [(first_time_above(result.t, np.abs(result.x[:, k]), bounds[k]), s, float(bounds[k]))
             for k, s in enumerate(result.state_names)]
     hits = [h for h in hits if h[0] is not None]
     if not hits:  # stopped on a non-finite value: the stop time itself
@@ -154,12 +154,6 @@ class RunCheck:
                 "warnings": list(self.warnings)}
 
 
-def transom_immersion(model, offset):
-    """``h'`` [-] of :meth:`supercav.eom.PitchModel.switching` for transom offsets ``offset`` [m]."""
-    R = model.vehicle.body.radius
-    return np.abs(np.asarray(offset, dtype=float)) / R - (model.cavity_radius_transom - R) / R
-
-
 def check_run(model, result, *, ideal_actuators: bool = False) -> RunCheck:
     """Check one run (:class:`supercav.simulate.response.TimeResponse` of one vehicle) of ``model``.
 
@@ -180,7 +174,7 @@ def check_run(model, result, *, ideal_actuators: bool = False) -> RunCheck:
         u = np.degrees(np.abs(result.u[:, j]))
         peak[name] = float(u.max())
         cmd[name] = float(np.degrees(np.abs(result.u_command[:, j])).max())
-        beyond[name] = first_crossing(t, u, lim)
+        beyond[name] = first_time_above(t, u, lim)
         if beyond[name] is not None:
             warns.append(f"{name} reached {peak[name]:.4g} deg (beyond +-{lim:g} deg from t = {beyond[name]:.4g} s), "
                          f"outside the range of the surface force model ({reason}): the run after that time is "
@@ -190,17 +184,17 @@ def check_run(model, result, *, ideal_actuators: bool = False) -> RunCheck:
     planing = bool(model.planing)
     imm = wall = beyond_p = force = None
     if "transom_offset_m" in result.outputs:
-        h = transom_immersion(model, result.outputs["transom_offset_m"])
+        h = np.asarray(model.immersion(result.outputs["transom_offset_m"]), dtype=float)
         imm = float(np.max(h))
         if not planing:
-            wall = first_crossing(t, h, 0.0)
+            wall = first_time_above(t, h, 0.0)
             if wall is not None:
                 warns.append(f"the hull crosses the cavity wall at t = {wall:.4g} s (transom immersion h' > 0, "
                              f"peak h' = {imm:.3g} body radii) in a model without a planing force: the run after "
                              "that time leaves the model")
         else:
             force = float(np.max(np.abs(result.outputs["planing_force_N"])))
-            beyond_p = first_crossing(t, h, PLANING_MAX_IMMERSION)
+            beyond_p = first_time_above(t, h, PLANING_MAX_IMMERSION)
             if beyond_p is not None:
                 k = int(np.argmax(np.abs(result.outputs["planing_force_N"])))
                 warns.append(f"the planing force leaves the range of its formula at t = {beyond_p:.4g} s (transom "

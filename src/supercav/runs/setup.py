@@ -184,11 +184,8 @@ def contact_poles(model, x_trim, u_trim, K) -> np.ndarray:
     """
     if not model.planing:
         return np.zeros(0, dtype=complex)
-    v = model.vehicle
     iw = model.state_names.index("w")
-    R = v.body.radius
-    rp = (model.cavity_radius_transom - R) / R
-    w_c = (CONTACT_IMMERSION + rp) * R * model.op.speed / v.transom_distance  # |d| = L_t w_c / V
+    w_c = model.offset_at(CONTACT_IMMERSION) * model.op.speed / model.vehicle.transom_distance  # |d| = L_t w_c / V
     x = np.array(x_trim, dtype=float)
     x[iw] += w_c
     A, B = model.jacobian(x, u_trim)

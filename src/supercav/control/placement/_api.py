@@ -1,7 +1,9 @@
-"""The entry point :func:`place` and the robust-placement driver shared with :func:`place_batch`."""
+"""The one public :func:`place` (names, the check that every input acts) and the robust-placement engine
+:func:`_engine` shared with :func:`place_batch`."""
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -9,7 +11,8 @@ import numpy as np
 from supercav.control.placement import _kernel as kn
 from supercav.control.placement import _refine as rf
 from supercav.control.placement._common import (EPS, bases, check_poles, check_system, fmt_pole, input_space, match,
-                                                 most_repeated, multiplicity, parse_poles, rel_error, staircase)
+                                                 maxabs, most_repeated, multiplicity, parse_poles, pow2, rel_error,
+                                                 staircase)
 from supercav.control.placement._options import KEEP_TOL, check_options, system_scales, unscale
 from supercav.control.placement._result import Placement, checks, departure, eig_figures, make
 from supercav.control.placement._special import eigvecs_normal, normal_2x2, normal_general, schur_place
@@ -145,8 +148,80 @@ def _finish_plain(A, B, K, lam):
     return w, float(rel_error(w[None], lam[None])[0])
 
 
-def place(A, B, poles, *, method="auto", maxiter=1000, rtol=1e-6, pole_tol=1e-8, sweeps=5,
-          starts=None, uncontrollable="error") -> Placement:
+def place(A, B, poles, *, state_names=None, input_names=None, **options) -> Placement:
+    """Robust pole placement for ``u = -K x``: ``eig(A - B K) = poles``.
+
+    KNV/Tits-Yang-type sweeps in
+    subspace coordinates, a kappa_2 refinement, the exact rank(B) = n and
+    rank(B) = 1 cases, a flagged Schur-type fallback for a pole repeated more
+    than rank(B) times; every input must act on the model (its name in the
+    message).  The options and their meaning: :func:`_engine`.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    poles : sequence of complex
+        Requested closed-loop poles [rad/s]; complex ones in conjugate pairs.
+    state_names, input_names : sequence of str, optional
+        Names of the states and inputs: kept on the result (with its alternatives) and used in
+        error messages.
+    **options
+        ``method``, ``maxiter``, ``rtol``, ``pole_tol``, ``sweeps``, ``starts``,
+        ``uncontrollable="keep"`` for partial placement (:func:`_engine` documents each).
+
+    Returns
+    -------
+    Placement
+        The most robust gain; ``alternatives`` holds any other equally robust one
+        (ranked by ``||K||_F``, the secondary criterion: least control effort).
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or values, poles not in conjugate pairs or of the wrong
+        number, an input with no effect (a zero column of B), or an
+        uncontrollable mode (named).
+
+    Examples
+    --------
+    >>> pl = place([[0, 1], [0, 0]], [[0], [1]], [-1, -2])
+    >>> pl.K.round(6).tolist()
+    [[2.0, 3.0]]
+    """
+    A, B = check_system(A, B)
+    n, m = B.shape
+    names = list(input_names) if input_names is not None else [f"input {j}" for j in range(m)]
+    if len(names) != m:
+        raise ValueError(f"input_names must name the {m} inputs (columns of B), got {len(names)} names")
+    # a column at the rounding level of B's largest entries acts on nothing (relative test: the
+    # engine's rank of B ignores it too); B scaled by a power of two first, so no norm overflows
+    Bs = B / pow2(maxabs(B))
+    cn = np.linalg.norm(Bs, axis=0)
+    floor = max(n, m) * np.finfo(float).eps * (np.linalg.norm(Bs, 2) if Bs.any() else 0.0)
+    for j in range(m if B.any() else 0):   # a B of zeros: the engine's "B is zero" says it of all inputs at once
+        if not cn[j] > floor:
+            raise ValueError(
+                f"{names[j]} has no effect on the model (its column of B is zero"
+                f"{'' if cn[j] == 0 else f' at the rounding level of B, norm {np.linalg.norm(B[:, j]):.3g}'}): "
+                f"the system is not controllable by {names[j]}"
+            )
+    with warnings.catch_warnings(record=True) as rec:    # the engine's warnings, re-issued at the caller
+        warnings.simplefilter("always")
+        pl = _engine(A, B, poles, **options)
+    for w in rec:
+        warnings.warn(w.message, w.category, stacklevel=2)
+    if state_names is not None and len(state_names) != n:
+        raise ValueError(f"state_names must name the {n} states (rows of A), got {len(state_names)} names")
+    if state_names is None and input_names is None:
+        return pl
+    keep = dict(state_names=tuple(state_names) if state_names is not None else (),
+                input_names=tuple(names) if input_names is not None else ())
+    return dataclasses.replace(pl, alternatives=[dataclasses.replace(a, **keep) for a in pl.alternatives], **keep)
+
+
+def _engine(A, B, poles, *, method="auto", maxiter=1000, rtol=1e-6, pole_tol=1e-8, sweeps=5,
+            starts=None, uncontrollable="error") -> Placement:
     """Robust pole placement for ``u = -K x``: ``eig(A - B K) = poles``, ``kappa_2(X)`` small.
 
     Parameters

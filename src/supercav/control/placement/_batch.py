@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 
-from supercav.control.placement._api import SMALL_N, _pinv_full, _rank, _robust_group, _structure_batch, place
+from supercav.control.placement._api import SMALL_N, _engine, _pinv_full, _rank, _robust_group, _structure_batch
 from supercav.control.placement._options import check_options, exp2, system_scales
 from supercav.control.placement._result import BatchPlacement
 from supercav.control.placement._common import check_poles, check_real, match, maxabs, rel_error, snap_poles
@@ -178,7 +178,7 @@ def place_batch(A, B, poles, *, method="auto", maxiter=1000, rtol=1e-6, sweeps=5
         with warnings.catch_warnings(record=True) as rec:
             warnings.simplefilter("always")
             try:
-                pl = place(A[k], B[k], P[k], method=method, maxiter=maxiter, rtol=rtol, sweeps=sweeps,
+                pl = _engine(A[k], B[k], P[k], method=method, maxiter=maxiter, rtol=rtol, sweeps=sweeps,
                            starts=starts, uncontrollable=uncontrollable)
             except ValueError as exc:
                 raise ValueError(f"system {k}: {exc}") from None

@@ -110,7 +110,7 @@ class Placement:
         Henrici departure from normality of ``A - B K`` over its Frobenius norm.
     state_names, input_names : tuple of str
         Names of the states (columns of ``K``) and inputs (rows of ``K``); empty when the caller gave
-        none (:func:`supercav.control.core.place` takes them, e.g. from a ``LinearModel``).
+        none (:func:`supercav.control.placement.place` takes them, e.g. from a ``LinearModel``).
     """
 
     K: np.ndarray
