@@ -24,9 +24,9 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
-from supercav._validate import finite_array
+from supercav._validate import brief, finite_array
 from supercav.control.placement import Placement
-from supercav.control.placement._common import check_real, maxabs, pow2, show
+from supercav.control.placement._common import check_real, maxabs, pow2
 
 __all__ = ["Controllability", "Placement", "controllability", "place", "closed_loop",
            "normal_form_poles", "LQRResult", "lqr", "LoopMargins", "loop_margins", "bryson_weights",
@@ -112,7 +112,7 @@ def controllability(A, B, *, tol: float = 1e-10) -> Controllability:
     """
     A, B = _check_ab(check_real("A", A), check_real("B", B))
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not tol >= 0:
-        raise ValueError(f"tol must be a number >= 0 (relative PBH threshold), got {show(tol)}")
+        raise ValueError(f"tol must be a number >= 0 (relative PBH threshold), got {brief(tol)}")
     n = A.shape[0]
     fa, fb = float(maxabs(A)) or 1.0, float(maxabs(B)) or 1.0     # exact scale invariance, up to rounding
     As, Bs = A / fa, B / fb

@@ -96,21 +96,13 @@ _CAVITY_KEYS = {
     "paper": ("rc_a", "rc_b", "l_a", "l_b", "x1_over_rn"),
     "benchmark": ("half_length_a", "half_length_b", "neck_c", "exponent"),
 }
-#: Longest text of a value echoed in an error message.
-_ECHO = 60
-
-
-def _echo(v) -> str:
-    text = repr(v)
-    return text if len(text) <= _ECHO else text[:_ECHO] + "..."
-
 
 def _check_keys(where: str, table, allowed) -> dict:
     if not isinstance(table, dict):
         raise ValueError(f"{where} must be a table, got {type(table).__name__}")
     unknown = [k for k in table if k not in allowed]
     if unknown:
-        raise ValueError(f"unknown key(s) {', '.join(map(_echo, unknown))} in {where} "
+        raise ValueError(f"unknown key(s) {', '.join(map(brief, unknown))} in {where} "
                          f"(allowed: {', '.join(allowed)})")
     return table
 
@@ -122,7 +114,7 @@ def _section(where: str) -> str:
 def _plain(where: str, key: str, value) -> float:
     """A number as a float, for the keys whose range the specs check (:mod:`supercav.jobs.spec`)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{where}.{key} must be a number, got {_echo(value)}")
+        raise ValueError(f"{where}.{key} must be a number, got {brief(value)}")
     try:
         return float(value)
     except OverflowError:  # an integer beyond the range of a float
@@ -134,13 +126,13 @@ def _number(where: str, key: str, value, *, ranged: bool = True, label: str | No
     refusal names it ``label`` (default ``where.key``)."""
     name = label or f"{where}.{key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {_echo(value)}")
+        raise ValueError(f"{name} must be a number, got {brief(value)}")
     try:
         v = float(value)
     except OverflowError:  # an integer beyond the range of a float
         raise ValueError(f"{name} must be finite, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {_echo(value)}")
+        raise ValueError(f"{name} must be finite, got {brief(value)}")
     if ranged:
         check_range(where, _section(where), key, v, label=label)
     return value
@@ -151,7 +143,7 @@ def _build(where: str, cls, table: dict, *, ints=()):
     for k, v in table.items():
         if k in ints:
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 64:
-                raise ValueError(f"{where}.{k} must be an integer in [1, 64], got {_echo(v)}")
+                raise ValueError(f"{where}.{k} must be an integer in [1, 64], got {brief(v)}")
             kwargs[k] = v
         else:
             kwargs[k] = float(_number(where, k, v, ranged=False))
@@ -173,12 +165,12 @@ def _reading(where: str, table: dict, default: SurfaceReading, named: dict) -> S
     if "name" in table:  # a named reading (supercav.hydro.surface.NAMED_READINGS); integer keys override it
         key = table.pop("name")
         if key not in named:
-            raise ValueError(f"{where}.name must be one of {', '.join(map(repr, named))}, got {_echo(key)}")
+            raise ValueError(f"{where}.name must be one of {', '.join(map(repr, named))}, got {brief(key)}")
         default = named[key]
     kwargs = {}
     for k, v in table.items():
         if isinstance(v, bool) or not isinstance(v, int):
-            raise ValueError(f"{where}.{k} must be an integer, got {_echo(v)}")
+            raise ValueError(f"{where}.{k} must be an integer, got {brief(v)}")
         kwargs[k] = v
     same = all(getattr(default, k) == v for k, v in kwargs.items())
     return dataclasses.replace(default, **kwargs, name=default.name if same else "custom")
@@ -246,7 +238,7 @@ def _cavity(table: dict):
     table = dict(table)
     model = table.pop("model", "paper")
     if not isinstance(model, str) or model not in _CAVITY_KEYS:
-        raise ValueError(f"[cavity] model must be 'paper' or 'benchmark', got {_echo(model)}")
+        raise ValueError(f"[cavity] model must be 'paper' or 'benchmark', got {brief(model)}")
     _check_keys(f"[cavity] (model = {brief(model)})", table, _CAVITY_KEYS[model])
     return _build("[cavity]", CavityModel if model == "paper" else BenchmarkCavity, table)
 
@@ -256,9 +248,9 @@ def _components(table: dict) -> Components:
     for k, v in table.items():
         if k == "cavity_memory":
             if not isinstance(v, bool):
-                raise ValueError(f"[components].cavity_memory must be true or false, got {_echo(v)}")
+                raise ValueError(f"[components].cavity_memory must be true or false, got {brief(v)}")
         elif not isinstance(v, str):
-            raise ValueError(f"[components].{k} must be a string, got {_echo(v)}")
+            raise ValueError(f"[components].{k} must be a string, got {brief(v)}")
         kwargs[k] = v
     return Components(**kwargs)
 
@@ -266,7 +258,7 @@ def _components(table: dict) -> Components:
 def _floats(where: str, value, n=None, key: str = "entry") -> tuple:
     """A list of finite numbers, each in the range of ``key``; an entry is named ``where[i]`` in a refusal."""
     if not isinstance(value, list) or (n is not None and len(value) != n):
-        raise ValueError(f"{where} must be a list of {f'{n} ' if n else ''}numbers, got {_echo(value)}")
+        raise ValueError(f"{where} must be a list of {f'{n} ' if n else ''}numbers, got {brief(value)}")
     return tuple(float(_number(where, key, v, label=f"{where}[{i}]")) for i, v in enumerate(value))
 
 
@@ -305,7 +297,7 @@ def _design(data: dict, base_dir) -> DesignSpec:
         sched = sim["schedule"]
         if not isinstance(sched, str) or not sched:
             raise ValueError("[simulation] schedule must be the path of a gain schedule file (supercav schedule), "
-                             f"got {_echo(sched)}")
+                             f"got {brief(sched)}")
         path = Path(sched)
         if base_dir is not None and not path.is_absolute():
             path = Path(base_dir) / path
@@ -314,7 +306,7 @@ def _design(data: dict, base_dir) -> DesignSpec:
     if "controller" in sim:
         c = sim["controller"]
         if not isinstance(c, str) or c not in CONTROLLERS:
-            raise ValueError(f"[simulation].controller must be one of {', '.join(CONTROLLERS)}, got {_echo(c)}")
+            raise ValueError(f"[simulation].controller must be one of {', '.join(CONTROLLERS)}, got {brief(c)}")
         kw["controller"] = c
     elif "controller" not in kw and ("poles" in kw or "natural_frequency" in kw):
         kw["controller"] = "place"   # requested poles are a placement design: the default of every command
@@ -382,7 +374,7 @@ def _simulation(data: dict) -> SimulationSettings:
     if "seed" in sim:
         s = sim["seed"]
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**63:
-            raise ValueError(f"[simulation].seed must be an integer in [0, 2^63), got {_echo(s)}")
+            raise ValueError(f"[simulation].seed must be an integer in [0, 2^63), got {brief(s)}")
         kw["seed"] = s
     if "noise_std" in sim:
         ns = sim["noise_std"]

@@ -52,18 +52,10 @@ _KEYS = {
     "grid": ("distribution", "values", "start", "stop", "num"),
 }
 CONVENIENCE = tuple(_KEYS)
-#: Longest text of a value echoed in an error message.
-_ECHO = 60
-
-
-def _echo(v) -> str:
-    text = repr(v)
-    return text if len(text) <= _ECHO else text[:_ECHO] + "..."
-
 
 def _num(where: str, key: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{where}.{key} must be a number, got {_echo(value)}")
+        raise ValueError(f"{where}.{key} must be a number, got {brief(value)}")
     try:
         v = float(value)
     except OverflowError:  # an integer beyond the range of a float
@@ -150,7 +142,7 @@ def _grid(path, where, t):
         raise ValueError(f"{where}: grid needs values = [...] or start, stop and num")
     num = t["num"]
     if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= 1_000_000:
-        raise ValueError(f"{where}.num must be an integer in [1, 1000000], got {_echo(num)}")
+        raise ValueError(f"{where}.num must be an integer in [1, 1000000], got {brief(num)}")
     return Distribution(path, "grid", values=tuple(np.linspace(_num(where, "start", t["start"]),
                                                                _num(where, "stop", t["stop"]), num).tolist()))
 
@@ -178,7 +170,7 @@ def _distribution(path: str, table, nominal: float) -> Distribution:
     kind = table.get("distribution")
     if not isinstance(kind, str) or (kind not in _KEYS and kind not in continuous_families()):
         raise ValueError(f"{where}: distribution must be one of {', '.join(_KEYS)} or a continuous family of "
-                         f"scipy.stats (norm, lognorm, gamma, beta, ...), got {_echo(kind)}")
+                         f"scipy.stats (norm, lognorm, gamma, beta, ...), got {brief(kind)}")
     if kind in _KEYS:
         unknown = [k for k in table if k not in _KEYS[kind]]
         if unknown:
@@ -236,7 +228,7 @@ def parse_uncertainty(table, vehicle, op, actuators=()) -> UncertaintySpec:
             continue
         if "." not in path:
             hint = ' (quote the dotted name: [uncertainty."section.field"])' if isinstance(sub, dict) else ""
-            raise ValueError(f"unknown parameter {_echo(path)} in [uncertainty]{hint}")
+            raise ValueError(f"unknown parameter {brief(path)} in [uncertainty]{hint}")
         if path == "fins.area":
             raise ValueError("unknown parameter 'fins.area': the planform area chord * span of one fin is "
                              "'fins.planform_area' (the fin force uses the immersed area, which follows the cavity)")
@@ -264,7 +256,7 @@ def parse_montecarlo(table) -> MonteCarloSettings:
     allowed = [f.name for f in dataclasses.fields(MonteCarloSettings)]
     unknown = [k for k in table if k not in allowed]
     if unknown:
-        raise ValueError(f"unknown key(s) {', '.join(map(_echo, unknown))} in [montecarlo] "
+        raise ValueError(f"unknown key(s) {', '.join(map(brief, unknown))} in [montecarlo] "
                          f"(allowed: {', '.join(allowed)})")
     kw = dict(table)
     if "chunk_size" in kw and isinstance(kw["chunk_size"], int) and not isinstance(kw["chunk_size"], bool) \
@@ -276,7 +268,7 @@ def parse_montecarlo(table) -> MonteCarloSettings:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v < math.inf:
             continue  # absent, not a number or not finite: MonteCarloSettings says so
         if v > hi or (v < lo and key == "nonlinear_t_end" and v > 0):  # the lower bounds: MonteCarloSettings
-            raise ValueError(f"[montecarlo].{key} must be in [{lo:g}, {hi:g}] [{unit}] ({why}), got {_echo(v)}")
+            raise ValueError(f"[montecarlo].{key} must be in [{lo:g}, {hi:g}] [{unit}] ({why}), got {brief(v)}")
     t_end, dt = kw.get("nonlinear_t_end", 1.0), kw.get("nonlinear_dt")
     if isinstance(dt, (int, float)) and isinstance(t_end, (int, float)) and not isinstance(dt, bool) and dt > 0 \
             and (dt > t_end or t_end / dt > 1e8):

@@ -15,6 +15,8 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
+from supercav._validate import brief
+
 EPS = np.finfo(float).eps
 
 #: PBH screen of :func:`bases`, relative; generous, since it only selects the systems
@@ -23,12 +25,6 @@ PBH_SCREEN = 1e-6
 
 
 # ----------------------------------------------------------------------------- input checks
-def show(value, width: int = 60) -> str:
-    """``repr(value)`` cut to ``width`` characters, for one-line error messages."""
-    txt = " ".join(repr(value).split())
-    return txt if len(txt) <= width else txt[:width - 3] + "..."
-
-
 def fmt_pole(z, unit: float = 1.0) -> str:
     """A pole (times ``unit``) for a message: ``-2`` for a real one, ``-1+2j`` otherwise."""
     z = complex(z) * unit
@@ -50,7 +46,7 @@ def check_real(name: str, value, sfx: str = "") -> np.ndarray:
     except (TypeError, ValueError) as exc:
         if str(exc).startswith(f"{name} must be real"):
             raise
-        raise ValueError(f"{name} must be an array of real numbers{sfx}: {show(str(exc), 80)}") from None
+        raise ValueError(f"{name} must be an array of real numbers{sfx}: {brief(str(exc), 80)}") from None
 
 
 def check_system(A, B, where: str = ""):
@@ -77,7 +73,7 @@ def parse_poles(poles, where: str = "") -> np.ndarray:
     try:
         p = np.atleast_1d(np.asarray(poles, dtype=complex))
     except (TypeError, ValueError):
-        raise ValueError(f"poles must be numbers, got {show(poles)}{sfx}") from None
+        raise ValueError(f"poles must be numbers, got {brief(poles)}{sfx}") from None
     if p.ndim != 1:
         raise ValueError(f"poles must be a 1-D sequence, got shape {p.shape}{sfx}")
     if not np.all(np.isfinite(p)):

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from supercav.control.placement._common import maxabs, pow2, show
+from supercav._validate import brief
+from supercav.control.placement._common import maxabs, pow2
 from supercav.control.placement._result import Placement
 
 
@@ -21,20 +22,20 @@ def _is_real(v):
 def check_options(who, methods, method, maxiter, rtol, sweeps, starts, uncontrollable, pole_tol=None):
     """Validate the options of :func:`place` / :func:`place_batch`; one-line ValueErrors."""
     if not isinstance(method, str) or method not in methods:
-        raise ValueError(f"{who}: method must be one of {methods}, got {show(method)}")
+        raise ValueError(f"{who}: method must be one of {methods}, got {brief(method)}")
     if not _is_int(maxiter) or maxiter < 1:
-        raise ValueError(f"{who}: maxiter must be an integer >= 1, got {show(maxiter)}")
+        raise ValueError(f"{who}: maxiter must be an integer >= 1, got {brief(maxiter)}")
     if not _is_real(rtol) or not 0.0 < float(rtol) < 1.0:
         raise ValueError(f"{who}: rtol must be a number in (0, 1) (relative change that stops an iteration), "
-                         f"got {show(rtol)}")
+                         f"got {brief(rtol)}")
     if not _is_int(sweeps) or sweeps < 0:
-        raise ValueError(f"{who}: sweeps must be an integer >= 0, got {show(sweeps)}")
+        raise ValueError(f"{who}: sweeps must be an integer >= 0, got {brief(sweeps)}")
     if starts is not None and (not _is_int(starts) or starts < 1):
-        raise ValueError(f"{who}: starts must be None or an integer >= 1, got {show(starts)}")
+        raise ValueError(f"{who}: starts must be None or an integer >= 1, got {brief(starts)}")
     if not isinstance(uncontrollable, str) or uncontrollable not in UNCONTROLLABLE:
-        raise ValueError(f"{who}: uncontrollable must be one of {UNCONTROLLABLE}, got {show(uncontrollable)}")
+        raise ValueError(f"{who}: uncontrollable must be one of {UNCONTROLLABLE}, got {brief(uncontrollable)}")
     if pole_tol is not None and (not _is_real(pole_tol) or not float(pole_tol) > 0.0):
-        raise ValueError(f"{who}: pole_tol must be a number > 0 (inf: no accuracy warning), got {show(pole_tol)}")
+        raise ValueError(f"{who}: pole_tol must be a number > 0 (inf: no accuracy warning), got {brief(pole_tol)}")
     return dict(method=method, maxiter=int(maxiter), rtol=float(rtol), sweeps=int(sweeps),
                 starts=None if starts is None else int(starts), uncontrollable=uncontrollable,
                 pole_tol=None if pole_tol is None else float(pole_tol))

@@ -46,9 +46,8 @@ def check_initial(owner: str, initial) -> tuple:
         bound, unit, why = INITIAL_BOUNDS.get(str(k), (1e6, "state units", "far from any trim"))
         ok = not isinstance(v, (bool, np.bool_)) and isinstance(v, (int, float, np.integer, np.floating))
         if not ok or not abs(float(v)) <= bound:  # NaN fails the comparison
-            text = repr(v)
             raise ValueError(f"{owner} initial offset of {str(k)[:60]!r} must be a number in [-{bound:g}, {bound:g}] "
-                             f"[{unit}] ({why}), got {text if len(text) <= 60 else text[:60] + '...'}")
+                             f"[{unit}] ({why}), got {brief(v)}")
         out.append((str(k), float(v)))
     return tuple(sorted(out))
 
