@@ -33,7 +33,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from supercav.eom import PitchModel
-from supercav.io.cli_montecarlo import load_problem
+from supercav.io.loading import load_problem
 from supercav.linearization import linearize
 from supercav.montecarlo import Progress, evaluate_sample, run_montecarlo
 from supercav.simulate.metrics import step_info

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from supercav.io.cli_montecarlo import load_problem
+from supercav.io.loading import load_problem
 from supercav.montecarlo import Progress, run_montecarlo
 from supercav.uncertainty import sample_values
 

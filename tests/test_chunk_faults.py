@@ -258,7 +258,7 @@ def test_a_bad_manifest_is_a_one_line_refusal(runs, tmp_path, damage):
 
 
 def test_the_library_warns_and_records_the_reason(runs, tmp_path):
-    from supercav.io.cli_montecarlo import load_problem
+    from supercav.io.loading import load_problem
     from supercav.montecarlo.runner import run_montecarlo
 
     d = _damaged_copy(runs, tmp_path)
@@ -338,7 +338,7 @@ def test_a_failed_fresh_run_leaves_the_finished_run_intact(runs, tmp_path, monke
 def test_a_fresh_run_replaces_the_previous_chunks_only_when_done(runs, tmp_path):
     """The library: a fresh run into a folder of another run writes beside it and promotes its chunks at the end;
     files in the old chunk folder that supercav did not write are kept (hidden) with a warning."""
-    from supercav.io.cli_montecarlo import load_problem
+    from supercav.io.loading import load_problem
     from supercav.montecarlo.runner import run_montecarlo
 
     ref, _ = runs

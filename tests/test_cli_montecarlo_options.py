@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 
 from supercav.io.cli import main
-from supercav.io.cli_montecarlo import _whole, load_problem, parse_range
+from supercav.io.cli_montecarlo import _whole
+from supercav.io.cli_schedule import parse_range
+from supercav.io.loading import load_problem
 from supercav.montecarlo import chunks as chunk_files
 from supercav.montecarlo import runner
 

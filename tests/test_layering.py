@@ -32,8 +32,8 @@ LAYERS = [
     ("supercav", "supercav.__main__"),
 ]
 #: Modules whose function-level imports of the package are allowed (start-up time of the command line): exactly
-#: the two modules of the command line.
-LAZY_OK = ("supercav.io.cli", "supercav.io.cli_montecarlo")
+#: the three modules of the command line.
+LAZY_OK = ("supercav.io.cli", "supercav.io.cli_montecarlo", "supercav.io.cli_schedule")
 
 
 def _modules():

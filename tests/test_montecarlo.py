@@ -13,7 +13,7 @@ import pytest
 
 from supercav.control.design import DesignSpec
 from supercav.eom import PitchModel
-from supercav.io.cli_montecarlo import load_problem
+from supercav.io.loading import load_problem
 from supercav.io.config import load_config
 from supercav.jobs.montecarlo import nominal_controller
 from supercav.linearization import linearize

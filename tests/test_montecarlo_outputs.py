@@ -77,7 +77,7 @@ def _captured(monkeypatch, fn, *args):
 
 
 def _problem_and_columns(nonlinear):
-    from supercav.io.cli_montecarlo import load_problem
+    from supercav.io.loading import load_problem
     from supercav.montecarlo.runner import run_montecarlo
 
     _, prob = load_problem(EXAMPLES / "dk2003_montecarlo.toml", nonlinear=nonlinear)

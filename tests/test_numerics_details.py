@@ -129,7 +129,7 @@ def test_divergence_stop_holds_the_ramp_of_a_rate_limited_actuator():
 
 @pytest.fixture(scope="module")
 def mc_problem():
-    from supercav.io.cli_montecarlo import load_problem
+    from supercav.io.loading import load_problem
 
     return load_problem(EXAMPLES / "dk2003_montecarlo.toml")[1]
 

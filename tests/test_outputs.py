@@ -18,7 +18,7 @@ import pytest
 from supercav._atomic import LOCK_NAME, FolderLocked, folder_lock
 from supercav._progress import Progress
 from supercav.io.cli import main
-from supercav.io.cli_montecarlo import load_problem
+from supercav.io.loading import load_problem
 from supercav.io.outputs import MARKER, OutputFolder, default_out
 from supercav.montecarlo.chunks import ChunkRecomputed
 from supercav.montecarlo.runner import run_montecarlo

@@ -12,7 +12,8 @@ import pytest
 
 from supercav._atomic import LOCK_NAME
 from supercav.control.schedule import build_schedule
-from supercav.io.cli_montecarlo import add_schedule_parser, load_problem, parse_ramp, parse_range
+from supercav.io.cli_schedule import add_schedule_parser, parse_ramp, parse_range
+from supercav.io.loading import load_problem
 from supercav.io.config import dumps_schedule, load_config
 from supercav.io.outputs import MARKER
 from supercav.jobs.montecarlo import nominal_controller

@@ -117,13 +117,14 @@ def _cmd_analyze(args) -> int:
     out = out_folder(args.out, "analyze", args.config)
     OutputFolder(out, "analyze", args.config, force=args.force).check()
 
-    from supercav.io.config import load_config, load_schedule
+    from supercav.io.config import load_config
+    from supercav.io.loading import configured_design
     from supercav.io.report import write_analysis
     from supercav.jobs.analyze import run_analysis
 
     with OutputFolder(out, "analyze", args.config, force=args.force) as folder:
         cfg = load_config(args.config)
-        schedule = load_schedule(cfg.design.schedule) if cfg.design.controller == "schedule" else None
+        schedule = configured_design(cfg)[1]
         with _progress("analyze") as bar:
             bar.set_stage(f"trim, linearize, design ({cfg.design.controller}), steps")
             an = run_analysis(cfg, schedule=schedule)
@@ -233,25 +234,17 @@ def _cmd_simulate(args) -> int:
                "check_step": args.check_step}
     OutputFolder(out, "simulate", args.config, options, force=args.force).check()
 
-    from supercav.io.config import load_config, load_schedule
+    from supercav.io.config import load_config
+    from supercav.io.loading import configured_design
     from supercav.io.report_simulate import write_simulation
     from supercav.runs.check import divergence, run_outcome
     from supercav.jobs.simulate import SimulationWarning, run_simulation
     with OutputFolder(out, "simulate", args.config, options, force=args.force) as folder:
         cfg = load_config(args.config)
-        design, settings = cfg.design, cfg.simulation
-        if args.schedule:
-            design = dataclasses.replace(design, controller="schedule", schedule=str(args.schedule))
-        if args.controller:
-            if args.controller == "gain" and design.gain is None:
-                raise ValueError("--controller gain needs [design] gain in the configuration")
-            if args.controller == "schedule" and design.schedule is None:
-                raise ValueError('--controller schedule needs a gain schedule file: --schedule FILE or [simulation] '
-                                 'schedule = "FILE" in the configuration')
-            design = dataclasses.replace(design, controller=args.controller)
+        design, schedule = configured_design(cfg, args.controller, args.schedule)
+        settings = cfg.simulation
         if args.t_end is not None:
             settings = dataclasses.replace(settings, t_end=args.t_end)
-        schedule = load_schedule(design.schedule) if design.controller == "schedule" else None
         t0 = time.perf_counter()
         with _progress("simulate") as bar:
             bar.set_stage(f"trim, design ({design.controller}), {settings.t_end:g} s nonlinear run"
@@ -330,7 +323,8 @@ _FORMATTER = argparse.RawDescriptionHelpFormatter
 
 def build_parser() -> argparse.ArgumentParser:
     from supercav.control.names import CONTROLLERS
-    from supercav.io.cli_montecarlo import add_montecarlo_parser, add_schedule_parser
+    from supercav.io.cli_montecarlo import add_montecarlo_parser
+    from supercav.io.cli_schedule import add_schedule_parser
 
     p = _Parser(prog="supercav", allow_abbrev=False, formatter_class=_FORMATTER,
                 description="Dynamics and control of supercavitating vehicles.",
