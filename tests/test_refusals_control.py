@@ -483,7 +483,7 @@ DESIGN = [
          "the continuous closed loop A - B K is not stable: no sample period keeps it stable"),
     case("period-limit-marginal", lambda: sampled_period_limit(A0, B0, [[0.0, 0.0]]),
          "the continuous closed loop A - B K is not stable: no sample period keeps it stable"),
-    case("steps-unstable", lambda: closed_loop_steps(A0, B0, [[-1.0, 1.0]], ("z", "w"), ("delta",)),
+    case("steps-unstable", lambda: closed_loop_steps(LinearModel(A0, B0, ("z", "w"), ("delta",)), [[-1.0, 1.0]]),
          "closed loop is not asymptotically stable (poles [ 0.61803399 -1.61803399]); no step metrics"),
     case("frozen-time-duration-zero", lambda: frozen_time_stability(np.array([[[-1.0]]]), 0.0, ("w",)),
          "frozen_time_stability: duration must be > 0 [s], got 0.0"),

@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from supercav.linearization import LinearModel
+
 from supercav.control.analysis import closed_loop_steps, open_loop, time_unit
 from supercav.simulate.metrics import MEANINGFUL_FINAL_FRACTION, exact_step_info, step_info
 from reference import cao2011
@@ -69,7 +71,7 @@ def test_zero_dc_gain_has_no_metrics():
 
 
 def test_closed_loop_steps_of_fig2():
-    cl = closed_loop_steps(A, B, PAPER_K, ("w", "q"), ("delta_c", "delta_f"))
+    cl = closed_loop_steps(LinearModel(A, B, ("w", "q"), ("delta_c", "delta_f")), PAPER_K)
     assert np.all(cl.poles.real < 0)
     assert np.allclose(cl.dc_gain, -np.linalg.solve(A - B @ PAPER_K, B), rtol=1e-12)
     # dense closed form of each step: y(t) = [V diag((e^{lt} - 1)/l) V^-1 b_i]_s on 400001 points of [0, t_end]
@@ -101,7 +103,7 @@ def test_closed_loop_steps_of_fig2():
 
 
 def test_open_loop_summary():
-    ol = open_loop(A, B, ("w", "q"), ("delta_c", "delta_f"), step=U)
+    ol = open_loop(LinearModel(A, B, ("w", "q"), ("delta_c", "delta_f")), step=U)
     assert ol.controllability.controllable
     # eigenvalues of the 2x2 by hand: tr/2 +- sqrt((tr/2)^2 - det), one of them unstable (+82.4 rad/s)
     tr, det = np.trace(A), np.linalg.det(A)
@@ -116,7 +118,7 @@ def test_open_loop_summary():
 
 def test_unstable_closed_loop_refused():
     with pytest.raises(ValueError, match="not asymptotically stable"):
-        closed_loop_steps(A, B, np.zeros((2, 2)), ("w", "q"), ("delta_c", "delta_f"))
+        closed_loop_steps(LinearModel(A, B, ("w", "q"), ("delta_c", "delta_f")), np.zeros((2, 2)))
 
 
 def test_exact_metrics_of_a_second_order_system_by_hand():
@@ -151,3 +153,25 @@ def test_small_steady_state_makes_percentages_undefined():
     m = step_info(t, y, 0.001)
     assert m.overshoot is None and m.rise_time is None and "steady state below" in m.note
     assert m.peak == pytest.approx(np.max(np.abs(y)))
+
+
+def test_analysis_functions_take_the_named_linear_model():
+    """open_loop and closed_loop_steps read A, B and the names from one LinearModel; bare matrices or a batch are
+    refused with the way to name them."""
+    from supercav.control.analysis import closed_loop_steps, open_loop
+
+    A, B = np.array([[-1.0, 0.0], [0.0, -2.0]]), np.eye(2)
+    lm = LinearModel(A, B, ("w", "q"), ("delta_c", "delta_f"))
+    ol = open_loop(lm, step=[0.1, 0.0], t_end=1.0)
+    assert ol.response.state_names == ("w", "q") and ol.response.input_names == ("delta_c", "delta_f")
+    # exact: w(t) = 0.1 (1 - exp(-t)) for the step 0.1 on delta_c
+    assert ol.response.state("w")[-1] == pytest.approx(0.1 * (1 - np.exp(-1.0)), rel=1e-12)
+    steps = closed_loop_steps(lm, np.zeros((2, 2)))
+    assert set(steps.metrics) == {(s, i) for s in ("w", "q") for i in ("delta_c", "delta_f")}
+    with pytest.raises(ValueError) as err:
+        open_loop(A, step=[0.1, 0.0])
+    assert str(err.value) == ("open_loop needs a LinearModel (A, B and the names of their states and inputs), got "
+                              "ndarray; for bare matrices: LinearModel(A, B, state_names, input_names)")
+    with pytest.raises(ValueError, match=r"^closed_loop_steps needs one linear model, not a batch of 3$"):
+        closed_loop_steps(LinearModel(np.stack([A] * 3), np.stack([B] * 3), ("w", "q"), ("delta_c", "delta_f")),
+                          np.zeros((2, 2)))

@@ -102,14 +102,24 @@ class OpenLoop:
     t_reach: dict  # state name -> first time [s] |x| reaches crossing_level, or None
 
 
-def open_loop(A, B, state_names, input_names, *, step, t_end: float = 1.2, level: float = 1e30,
-              samples: int = 1201) -> OpenLoop:
+def _named(model, what: str):
+    """``(A, B, state_names, input_names)`` of one linear model (:class:`supercav.linearization.LinearModel`)."""
+    if not all(hasattr(model, k) for k in ("A", "B", "state_names", "input_names")):
+        raise ValueError(f"{what} needs a LinearModel (A, B and the names of their states and inputs), got "
+                         f"{type(model).__name__}; for bare matrices: LinearModel(A, B, state_names, input_names)")
+    A, B = np.asarray(model.A, dtype=float), np.asarray(model.B, dtype=float)
+    if A.ndim != 2:
+        raise ValueError(f"{what} needs one linear model, not a batch of {A.shape[0]}")
+    return A, B, tuple(model.state_names), tuple(model.input_names)
+
+
+def open_loop(model, *, step, t_end: float = 1.2, level: float = 1e30, samples: int = 1201) -> OpenLoop:
     """Eigenvalues, controllability and the exact response to a step of all inputs.
 
     Parameters
     ----------
-    A, B : array_like
-    state_names, input_names : sequence of str
+    model : LinearModel
+        One linear model: ``A``, ``B`` and the names of their states and inputs.
     step : array_like, shape (m,)
         Input step [rad] (the paper's Fig. 1: 1 deg on both surfaces).
     t_end : float
@@ -117,8 +127,7 @@ def open_loop(A, B, state_names, input_names, *, step, t_end: float = 1.2, level
     level : float
         Threshold for the first-crossing times (the paper: 1e30).
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
+    A, B, state_names, input_names = _named(model, "open_loop")
     step = np.asarray(step, dtype=float)
     t = np.linspace(0.0, t_end, samples)
     resp = step_response(A, B, step, t, state_names=state_names, input_names=input_names)
@@ -139,14 +148,13 @@ class ClosedLoopSteps:
     t_end: float
 
 
-def closed_loop_steps(A, B, K, state_names, input_names, *, t_end: float | None = None,
-                      samples: int = 2001) -> ClosedLoopSteps:
-    """Closed-loop unit steps and their metrics (per rad of the input).
+def closed_loop_steps(model, K, *, t_end: float | None = None, samples: int = 2001) -> ClosedLoopSteps:
+    """Closed-loop unit steps and their metrics (per rad of the input) of ``model`` (:class:`LinearModel`) under
+    ``u = -K x + v``.
 
     ``t_end`` defaults to :data:`STEP_T_END_FACTOR` ``/ min|Re(pole)|``.
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
+    A, B, state_names, input_names = _named(model, "closed_loop_steps")
     Acl = A - B @ np.asarray(K, dtype=float)
     poles = np.linalg.eigvals(Acl)
     if np.any(poles.real >= 0):

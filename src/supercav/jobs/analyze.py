@@ -72,7 +72,7 @@ def run_analysis(cfg: Config, *, schedule=None) -> Analysis:
     full_num = linearize(tp, method="numeric")
     lm, lm_num = full.reduced(PAPER_STATES), full_num.reduced(PAPER_STATES)
     a = cfg.analysis
-    ol = open_loop(lm.A, lm.B, lm.state_names, lm.input_names, step=np.full(2, a.step), t_end=a.open_loop_t_end)
+    ol = open_loop(lm, step=np.full(2, a.step), t_end=a.open_loop_t_end)
     d = cfg.design
     ctrl = design_controller(full, d, schedule=schedule)
     sub = full.reduced(ctrl.feedback_states)
@@ -80,7 +80,7 @@ def run_analysis(cfg: Config, *, schedule=None) -> Analysis:
     poles = np.linalg.eigvals(sub.A - sub.B @ Ks)
     steps, note = None, ""
     if np.all(poles.real < 0):
-        steps = closed_loop_steps(sub.A, sub.B, Ks, sub.state_names, sub.input_names, t_end=a.closed_loop_t_end)
+        steps = closed_loop_steps(sub, Ks, t_end=a.closed_loop_t_end)
     else:
         worst = poles[np.argmax(poles.real)]
         note = (f"the closed loop on {', '.join(sub.state_names)} is not asymptotically stable (pole "

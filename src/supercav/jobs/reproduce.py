@@ -22,7 +22,7 @@ from supercav.jobs.identify import Identification, run_identification, matrices_
 from supercav.jobs.hardware import hardware_study
 from supercav.jobs.printed import PAPER_A, PAPER_B, PAPER_K, PAPER_K_DECIMALS
 from supercav.jobs.spec import Config
-from supercav.linearization import PAPER_STATES
+from supercav.linearization import PAPER_STATES, LinearModel
 from supercav.control.analysis import ClosedLoopSteps, OpenLoop, closed_loop_steps, open_loop
 from supercav.trimming import trim
 from supercav.vehicle import DISK_CAVITATOR_READING, OperatingPoint, Vehicle, preset
@@ -128,13 +128,13 @@ def run_reproduction(hardware: dict | None = None) -> Reproduction:
     poles, _, pole_std = normal_form_poles(A, B, PAPER_K, decimals=PAPER_K_DECIMALS)
     cfg = Config(vehicle=vehicle, op=op, design=DesignSpec(controller="place", poles=tuple(poles)))
     pre = run_analysis(cfg)
-    ol = open_loop(A, B, PAPER_STATES, pre.model.input_names, step=np.full(2, cfg.analysis.step),
-                   t_end=cfg.analysis.open_loop_t_end)
+    printed = LinearModel(A, B, PAPER_STATES, pre.model.input_names)   # the printed (33)-(34)
+    ol = open_loop(printed, step=np.full(2, cfg.analysis.step), t_end=cfg.analysis.open_loop_t_end)
     pl = place(A, B, poles, state_names=PAPER_STATES, input_names=pre.model.input_names)
     cands = [pl] + list(pl.alternatives)
     idx = next((i for i, c in enumerate(cands) if decimals_match(c.K, PAPER_K, PAPER_K_DECIMALS)), None)
     chosen = cands[idx] if idx is not None else pl
-    steps = closed_loop_steps(A, B, chosen.K, PAPER_STATES, pre.model.input_names)
+    steps = closed_loop_steps(printed, chosen.K)
     hw = hardware_study(PitchModel(vehicle, op), PAPER_K, printed_plant=(A, B), **(hardware or {}))
     return Reproduction(ident, pre, ol, poles, pl, idx, float(np.max(np.abs(chosen.K - PAPER_K))), steps,
                         pole_std, hw, surface_laws(vehicle, op))
