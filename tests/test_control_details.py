@@ -216,3 +216,32 @@ def test_rank_of_a_singular_two_by_two_input_matrix_is_one():
     assert pl.note.startswith("rank(B) = 1: the gain is unique")
     closed = np.sort(np.linalg.eigvals(A - B @ pl.K).real)
     np.testing.assert_allclose(closed, [-2.0, -1.0], rtol=0, atol=1e-12)   # 2 x 2 eigenvalues: rounding only
+
+
+def test_sampled_period_limit_of_a_loop_damped_below_the_scan_start():
+    """x'' + 2 zeta x' + x = u with u = -k x through a zero-order hold (zeta = 1e-6, k = 100): the hold delays the
+    command by T/2 on average, u ~ -k x + k (T/2) x', a negative damping that cancels 2 zeta at T* = 4 zeta / k =
+    4e-8 s (first order in T; the next terms are (omega T)^2 ~ 1e-13 smaller), below the scan's start 1e-6/|pole|
+    = 9.95e-8 s.  The limit is found there (the scan's start, a period at which the loop is already unstable, was
+    returned), and checked by an independent discretisation (the matrix exponential of the augmented matrix)."""
+    import scipy.linalg
+
+    from supercav.control.analysis import sampled_period_limit
+
+    zeta, k = 1e-6, 100.0
+    A = np.array([[0.0, 1.0], [-1.0, -2.0 * zeta]])
+    B = np.array([[0.0], [1.0]])
+    K = np.array([[k, 0.0]])
+
+    def radius(T):
+        M = np.zeros((3, 3))
+        M[:2, :2], M[:2, 2:] = A, B
+        E = scipy.linalg.expm(M * T)
+        return float(np.max(np.abs(np.linalg.eigvals(E[:2, :2] - E[:2, 2:] @ K))))
+
+    T = sampled_period_limit(A, B, K)
+    assert T < 1e-6 / np.sqrt(1.0 + k)
+    assert T == pytest.approx(4.0 * zeta / k, rel=0.01)   # the radius is within 1e-15 of 1 there: 1 % of T
+    assert radius(0.9 * T) < 1.0 < radius(1.1 * T)
+    with pytest.raises(ValueError, match=r"^no sample period keeps the loop stable down to T = "):
+        sampled_period_limit(np.array([[0.0, 1.0], [-1.0, -1e-300]]), B, np.array([[10.0, 0.0]]))

@@ -55,9 +55,10 @@ def sampled_period_limit(A, B, K, delay_samples: int = 0, *, rtol: float = 1e-9)
 
     The continuous loop ``A - B K`` must be stable: the sampled loop is then stable for short periods, and
     the limit is the first period at which an eigenvalue of :func:`sampled_closed_loop` reaches the unit
-    circle, found on a logarithmic scan (8 points per octave from ``1e-6 / max|pole|``) and bisected to
-    ``rtol``.  The minimum control rate is its inverse.  ``inf`` when no period up to ``1e6 / min|pole|``
-    destabilises the loop.
+    circle, found on a logarithmic scan (8 points per octave from ``1e-6 / max|pole|``; for a loop already
+    unstable there, halving down to ``1e-14 / max|pole|``) and bisected to ``rtol``.  The minimum control rate
+    is its inverse.  ``inf`` when no period up to ``1e6 / min|pole|`` destabilises the loop; a ``ValueError``
+    when none down to the rounding level keeps it stable.
     """
     A, B, K = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (A, B, K))
     poles = np.linalg.eigvals(A - B @ K)
@@ -68,8 +69,20 @@ def sampled_period_limit(A, B, K, delay_samples: int = 0, *, rtol: float = 1e-9)
         return np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(A, B, K, T, delay_samples)))) >= 1.0
 
     lo = 1e-6 / np.max(np.abs(poles))
-    if unstable(lo):
-        return float(lo)  # already at the scan's start: the limit is below it (no finer claim)
+    if unstable(lo):  # a loop damped below ~ omega T: the limit is shorter than the scan's start, scanned down
+        floor = 1e-14 / np.max(np.abs(poles))
+        hi = lo
+        while unstable(lo):
+            if lo <= floor:
+                zeta = float(np.min(-poles.real / np.abs(poles)))
+                raise ValueError(f"no sample period keeps the loop stable down to T = {lo:.3g} s (1e-14 of the fastest "
+                                 f"closed-loop time constant): the least damping ratio of A - B K, {zeta:.3g}, leaves "
+                                 "no margin for the lag of a zero-order hold")
+            hi, lo = lo, lo / 2.0
+        while hi - lo > rtol * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+        return float(lo)
     top = 1e6 / np.min(np.abs(poles))
     while lo < top:
         hi = lo * 2.0 ** 0.125
