@@ -42,7 +42,7 @@ def test_a_run_refused_without_dask_leaves_no_folder(tmp_path, monkeypatch, caps
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
     assert _mc(out, "--n", "100", "--workers", "2") == 2
     assert capsys.readouterr().err.strip().splitlines()[-1] == (
-        "supercav: error: --workers > 1 and --scheduler need dask.distributed: pip install 'supercav[distributed]'")
+        "supercav: error: workers > 1 and a scheduler (--workers, --scheduler) need dask.distributed: pip install 'supercav[distributed]'")
     assert not out.exists()
     monkeypatch.delitem(sys.modules, "distributed")
     assert _mc(out, "--n", "100") == 0  # the retry is not blocked
@@ -125,7 +125,7 @@ def test_the_memory_a_run_plans_leaves_headroom(monkeypatch):
         runner._check_fits(problem, 10**6, None, False)
     room = 0.8 * est.memory_bytes - 320 * 10**6
     most = int(room // (2.0 * est.columns * 8))
-    assert str(err.value).endswith(f"(a run may plan 80% of it): allowed here --n in [1, {most}]")
+    assert str(err.value).endswith(f"(a run may plan 80% of it): allowed here n in [1, {most}]")
     assert 0.6 * 10**6 < most < 0.7 * 10**6  # (0.8 (2 T + F) - F) / 2 T with T = 432 MB, F = 320 MB
     runner._check_fits(problem, most, None, False)  # the largest allowed run fits
     with pytest.raises(ValueError):

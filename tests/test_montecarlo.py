@@ -364,15 +364,15 @@ def test_a_run_that_cannot_fit_is_refused_at_once_with_its_estimate(tmp_path):
     lines = [ln for ln in err.splitlines() if "error" in ln]
     assert rc == 2 and len(lines) == 1, err
     line = lines[0]
-    assert "--n 1000000000000 cannot fit" in line and "248 TB" in line and "31 columns x 8 bytes" in line
-    assert "of memory" in line and "of one core" in line and "allowed here --n in [1, " in line
+    assert "n = 1000000000000 samples (--n) cannot fit" in line and "248 TB" in line and "31 columns x 8 bytes" in line
+    assert "of memory" in line and "of one core" in line and "allowed here n in [1, " in line
     assert not out.exists()
 
 
 def test_more_than_the_largest_run_is_refused_with_its_estimate(tmp_path):
     rc, err = _main_within(["montecarlo", MC_DK, "--n", "100000000000000", "--seed", "1", "--out", str(tmp_path / "o")])
     assert rc == 2 and err.count("error") == 1, err
-    assert "--n must be an integer in [1, 1e+12]" in err and "24.8 PB" in err and "years of one core" in err
+    assert "n (--n) must be an integer in [1, 1e+12]" in err and "24.8 PB" in err and "years of one core" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -388,11 +388,11 @@ def test_the_estimate_and_the_limit(dk_problem, tmp_path, monkeypatch):
     # room for 30 samples: 80 % of the machine holds the fixed part and twice the table of 30 samples
     monkeypatch.setattr(runner, "_physical_memory", lambda: (320 * 10**6 + 2 * 8 * cols * 30) / 0.8)
     assert len(run_montecarlo(dk_problem, 30, 1, progress=_quiet(30)).columns["index"]) == 30
-    with pytest.raises(ValueError, match=r"--n 31 cannot fit: .* this machine has .* allowed here --n in \[1, 30\]$"):
+    with pytest.raises(ValueError, match=r"n = 31 samples \(--n\) cannot fit: .* this machine has .* allowed here n in \[1, 30\]$"):
         run_montecarlo(dk_problem, 31, 1)
     monkeypatch.setattr(runner, "_physical_memory", lambda: None)
     monkeypatch.setattr(runner, "_free_disk", lambda path: 2 * 8 * cols * 20)  # chunks and table of 20 samples
-    with pytest.raises(ValueError, match=r"--n 21 cannot fit: .* of disk are free in .* allowed here --n in \[1, 20\]"):
+    with pytest.raises(ValueError, match=r"n = 21 samples \(--n\) cannot fit: .* of disk are free in .* allowed here n in \[1, 20\]"):
         run_montecarlo(dk_problem, 21, 1, out=tmp_path / "o")
     assert not (tmp_path / "o").exists()
     run_montecarlo(dk_problem, 20, 1, out=tmp_path / "o")

@@ -334,7 +334,7 @@ def test_workers_beyond_1024_are_refused(mc_problem, monkeypatch):
     from supercav.montecarlo.runner import run_montecarlo
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # never a cluster, whatever the check does
-    with pytest.raises(ValueError, match=r"^--workers must be an integer in \[1, 1024\], got 1025"):
+    with pytest.raises(ValueError, match=r"^workers \(--workers\) must be an integer in \[1, 1024\], got 1025"):
         run_montecarlo(mc_problem, 4, 1, workers=1025)
 
 
@@ -364,7 +364,7 @@ def test_memory_is_the_least_of_the_machine_and_its_cgroup(mc_problem, monkeypat
     # the samples whose planned peak (twice the table and 320 MB) fits in 80 % of 1 GB
     most = int((0.8 * 10**9 - 320 * 10**6) // (2.0 * per))
     with pytest.raises(ValueError, match=rf"this machine has 1 GB of memory \(a run may plan 80% of it\): allowed "
-                                         rf"here --n in \[1, {most}\]"):
+                                         rf"here n in \[1, {most}\]"):
         runner.run_montecarlo(mc_problem, 10**9, 1)
 
     def no_sysconf(name):

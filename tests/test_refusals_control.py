@@ -446,9 +446,9 @@ DESIGN = [
          "s.toml: gain schedule: speeds must be a non-empty increasing list"),
     case("operating-point-nan-in-an-array",  # the number as Python writes it, not numpy's np.float64(nan)
          lambda: OperatingPoint(speed=np.array([124.0, np.nan]), sigma=0.02),
-         "OperatingPoint.speed must be finite [m/s], got nan (sample 1 of 2)"),
+         "OperatingPoint.speed must be finite [m/s], got nan (sample index 1 of 2, from 0)"),
     case("grid-speed-zero", lambda: linear_grid(*preset("paper"), [120.0, 0.0], [0.02, 0.02], ("w", "q")),
-         "OperatingPoint.speed must be > 0 [m/s], got 0.0 (sample 1 of 2)"),
+         "OperatingPoint.speed must be > 0 [m/s], got 0.0 (sample index 1 of 2, from 0)"),
     case("grid-short-cavity",
          lambda: linear_grid(*preset("paper"), [120.0, 124.0, 124.0], [0.02, 0.2, 0.3], ("w", "q")),
          "2 grid point(s) cannot be analysed, e.g. speed 124 m/s, sigma 0.2: the cavity (length 0.4197 m "
@@ -554,7 +554,7 @@ MODEL = [
     case("op-sigma-inf", lambda: OperatingPoint(124.0, math.inf),
          "OperatingPoint.sigma must be finite [-], got inf"),
     case("op-speed-batch", lambda: OperatingPoint(np.array([124.0, 120.0, -1.0]), 0.02),
-         "OperatingPoint.speed must be > 0 [m/s], got -1.0 (sample 2 of 3)"),
+         "OperatingPoint.speed must be > 0 [m/s], got -1.0 (sample index 2 of 3, from 0)"),
     case("cavitator-radius-zero", lambda: Cavitator(0.0),
          "Cavitator.radius must be > 0 [m], got 0.0"),
     case("cavitator-station-negative", lambda: Cavitator(0.0191, station=-0.1),
@@ -633,7 +633,7 @@ MODEL = [
          vehicle(cavitator=Cavitator(0.0191, station=0.2), mass=replace(MASS, cg_station=0.1)),
          "MassProperties.cg_station = 0.1 m must lie between the cavitator (0.2 m) and the tail (1.8 m)"),
     case("vehicle-batch", vehicle(cavitator=Cavitator(np.array([0.0191, 0.07]))),
-         "cavitator radius Rn = 0.07 m must be smaller than the body radius R = 0.05808 m (sample 1 of 2)"),
+         "cavitator radius Rn = 0.07 m must be smaller than the body radius R = 0.05808 m (sample index 1 of 2, from 0)"),
     case("preset-unknown", lambda: preset("cao2011"),
          "unknown preset 'cao2011'; available: dk2003, paper"),
     case("cavity-coefficient-zero", lambda: CavityModel(rc_a=0.0),
@@ -691,7 +691,7 @@ MODEL = [
          "tail is always wetted, outside the planing model"),
     case("model-batch", lambda: PitchModel(paper()[0], op_with(sigma=np.array([0.02, 0.2]))),
          "the cavity (length 0.4197 m at sigma = 0.2) is shorter than the body behind the cavitator (1.8 "
-         "m): lower sigma; this model needs the body inside its cavity (sample 1 of 2)"),
+         "m): lower sigma; this model needs the body inside its cavity (sample index 1 of 2, from 0)"),
     case("evaluate-state-length", lambda: paper_model().evaluate(np.zeros(4), np.zeros(2)),
          "expected x of shape (5,) or (N, 5) and u of shape (2,) or (N, 2), got (4,), (2,)"),
     case("evaluate-input-length", lambda: paper_model().evaluate(np.zeros(5), np.zeros(3)),
@@ -739,7 +739,7 @@ MODEL = [
          "surfaces cannot carry the weight 58.28 N at 10 m/s", TrimError),
     case("trim-batch", lambda: trim(PitchModel(paper()[0], op_with(speed=np.array([124.0, 10.0])))),
          "no trim within +-45 deg of deflection: the iteration reached delta = [6.22, 123.34] deg; the "
-         "surfaces cannot carry the weight 58.28 N at 10 m/s (sample 1 of 2)", TrimError),
+         "surfaces cannot carry the weight 58.28 N at 10 m/s (sample index 1 of 2, from 0)", TrimError),
     case("reduced-unknown-state", lambda: paper_lm().reduced(("w", "alpha")),
          "unknown state in ('w', 'alpha'); states are ('u', 'w', 'q', 'theta', 'z')"),
     case("to-control-batch", lambda: (pytest.importorskip("control"), BATCH_LM.to_control()),

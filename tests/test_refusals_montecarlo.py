@@ -293,13 +293,13 @@ def test_run_batch_refusals(mc, call, exc, text):
 
 RUNNER_CASES = [
     _case("n-zero", lambda c: run_montecarlo(c.prob, 0, seed=1),
-          "--n must be an integer in [1, 1e+12] (samples), got 0"),
+          "n (--n) must be an integer in [1, 1e+12] (samples), got 0"),
     _case("n-float", lambda c: run_montecarlo(c.prob, 10.0, seed=1),
-          "--n must be an integer in [1, 1e+12] (samples), got 10.0"),
+          "n (--n) must be an integer in [1, 1e+12] (samples), got 10.0"),
     _case("n-bool", lambda c: run_montecarlo(c.prob, True, seed=1),
-          "--n must be an integer in [1, 1e+12] (samples), got True"),
+          "n (--n) must be an integer in [1, 1e+12] (samples), got True"),
     _case("n-beyond-the-largest-run", lambda c: run_montecarlo(c.prob, 10**13, seed=1),
-          "--n must be an integer in [1, 1e+12] (samples), got 10000000000000 (its table alone is 1e+13 "
+          "n (--n) must be an integer in [1, 1e+12] (samples), got 10000000000000 (its table alone is 1e+13 "
           "samples x 27 columns x 8 bytes = 2.16 PB, held in memory by the summary (the run needs about 4.32 "
           "PB) and written twice (chunk files and samples table: 4.32 PB of disk), and it would take about "
           "12.7 years of one core)"),
@@ -308,16 +308,16 @@ RUNNER_CASES = [
     _case("seed-float", lambda c: run_montecarlo(c.prob, 10, seed=1.0),
           "seed must be an integer >= 0, got 1.0"),
     _case("workers-zero", lambda c: run_montecarlo(c.prob, 10, seed=1, workers=0),
-          "--workers must be an integer in [1, 1024], got 0"),
+          "workers (--workers) must be an integer in [1, 1024], got 0"),
     _case("workers-many", lambda c: run_montecarlo(c.prob, 10, seed=1, workers=2048),
-          "--workers must be an integer in [1, 1024], got 2048"),
+          "workers (--workers) must be an integer in [1, 1024], got 2048"),
     _case("chunk-zero", lambda c: run_montecarlo(c.prob, 10, seed=1, chunk_size=0),
-          "--chunk-size must be an integer in [1, 10000000] (samples; a chunk is held in memory), got 0"),
+          "chunk_size (--chunk-size) must be an integer in [1, 10000000] (samples; a chunk is held in memory), got 0"),
     _case("chunk-beyond-the-largest", lambda c: run_montecarlo(c.prob, 10, seed=1, chunk_size=10**7 + 1),
-          "--chunk-size must be an integer in [1, 10000000] (samples; a chunk is held in memory), "
+          "chunk_size (--chunk-size) must be an integer in [1, 10000000] (samples; a chunk is held in memory), "
           "got 10000001"),
     _case("resume-without-out", lambda c: run_montecarlo(c.prob, 10, seed=1, resume=True),
-          "--resume needs the output folder of the interrupted run (--out)"),
+          "resume (--resume) needs the output folder of the interrupted run (out, --out)"),
     _case("on-disk-columns-without-out", lambda c: run_montecarlo(c.prob, 10, seed=1, keep_columns=False),
           "keep_columns=False needs an output folder (the results stay on disk)"),
 ]
@@ -332,27 +332,27 @@ def test_a_run_that_cannot_fit_says_what_it_needs_and_what_is_allowed(mc, tmp_pa
     monkeypatch.setattr(runner, "_physical_memory", lambda: 10**9)
     monkeypatch.setattr(runner, "_free_disk", lambda path: None)
     _refused(lambda: run_montecarlo(mc.prob, 10**7, 1), ValueError,
-             "--n 10000000 cannot fit: its table alone is 1e+07 samples x 27 columns x 8 bytes = 2.16 GB, "
+             "n = 10000000 samples (--n) cannot fit: its table alone is 1e+07 samples x 27 columns x 8 bytes = 2.16 GB, "
              "held in memory by the summary (the run needs about 4.64 GB) and written twice (chunk files and "
              "samples table: 4.32 GB of disk), and it would take about 6.67 minutes of one core; this "
-             "machine has 1 GB of memory (a run may plan 80% of it): allowed here --n in [1, 1111111]")
+             "machine has 1 GB of memory (a run may plan 80% of it): allowed here n in [1, 1111111]")
     monkeypatch.setattr(runner, "_physical_memory", lambda: None)
     monkeypatch.setattr(runner, "_free_disk", lambda path: 10**6)
     out = tmp_path / "out"
-    need = ("--n 10000 cannot fit: its table alone is 1e+04 samples x 27 columns x 8 bytes = 2.16 MB, held "
+    need = ("n = 10000 samples (--n) cannot fit: its table alone is 1e+04 samples x 27 columns x 8 bytes = 2.16 MB, held "
             "in memory by the summary (the run needs about 324 MB) and written twice (chunk files and "
             "samples table: 4.32 MB of disk), and it would take about 0.4 s of one core; ")
     _refused(lambda: run_montecarlo(mc.prob, 10**4, 1, out=out), ValueError,
-             need + f"1 MB of disk are free in {out}: allowed here --n in [1, 2314]")
+             need + f"1 MB of disk are free in {out}: allowed here n in [1, 2314]")
     _refused(lambda: run_montecarlo(mc.prob, 10**4, 1, out=out, resume=True), ValueError,
-             need + f"1 MB of disk are free in {out}: allowed here --n in [1, 4629]")
+             need + f"1 MB of disk are free in {out}: allowed here n in [1, 4629]")
     assert not out.exists()
 
 
 def test_workers_without_dask_distributed(mc, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # its import fails, installed or not
     _refused(lambda: run_montecarlo(mc.prob, 2, 1, workers=2), ValueError,
-             "--workers > 1 and --scheduler need dask.distributed: pip install 'supercav[distributed]'")
+             "workers > 1 and a scheduler (--workers, --scheduler) need dask.distributed: pip install 'supercav[distributed]'")
 
 
 def test_an_interrupt_names_the_chunks_kept(mc, tmp_path):

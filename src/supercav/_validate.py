@@ -140,7 +140,7 @@ def require(bad, message) -> None:
         return
     i = int(np.flatnonzero(bad.reshape(-1))[0])
     n = bad.size
-    raise ValueError(message(i) + (f" (sample {i} of {n})" if n > 1 else ""))
+    raise ValueError(message(i) + (f" (sample index {i} of {n}, from 0)" if n > 1 else ""))
 
 
 def _real(owner: str, name: str, value, unit: str):

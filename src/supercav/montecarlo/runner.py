@@ -169,8 +169,8 @@ def _check_fits(problem, n: int, out, resume: bool) -> None:
         limits.append((free // (per if resume else 2 * per), f"{_bytes(free)} of disk are free in {out}"))
     if limits:
         most = int(max(1, min(v for v, _ in limits)))
-        raise ValueError(f"--n {n} cannot fit: {est.text()}; {' and '.join(w for _, w in limits)}: allowed here "
-                         f"--n in [1, {most}]")
+        raise ValueError(f"n = {n} samples (--n) cannot fit: {est.text()}; {' and '.join(w for _, w in limits)}: allowed "
+                         f"here n in [1, {most}]")
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -241,7 +241,7 @@ def _require_distributed() -> None:
     try:
         import distributed  # noqa: F401
     except ImportError:
-        raise ValueError("--workers > 1 and --scheduler need dask.distributed: "
+        raise ValueError("workers > 1 and a scheduler (--workers, --scheduler) need dask.distributed: "
                          "pip install 'supercav[distributed]'") from None
 
 
@@ -283,15 +283,15 @@ def _client(workers: int, scheduler: str | None):
 def _check_args(problem, n, seed, workers, cs, resume, out, keep_columns):
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_SAMPLES:
         extra = f" ({estimate_run(problem, n).text()})" if isinstance(n, (int, np.integer)) and n > MAX_SAMPLES else ""
-        raise ValueError(f"--n must be an integer in [1, {MAX_SAMPLES:.0e}] (samples), got {brief(n)}{extra}")
+        raise ValueError(f"n (--n) must be an integer in [1, {MAX_SAMPLES:.0e}] (samples), got {brief(n)}{extra}")
     seed = check_seed(seed)
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= MAX_WORKERS:
-        raise ValueError(f"--workers must be an integer in [1, {MAX_WORKERS}], got {brief(workers)}")
+        raise ValueError(f"workers (--workers) must be an integer in [1, {MAX_WORKERS}], got {brief(workers)}")
     if isinstance(cs, bool) or not isinstance(cs, (int, np.integer)) or not 1 <= cs <= MAX_CHUNK_SIZE:
-        raise ValueError(f"--chunk-size must be an integer in [1, {MAX_CHUNK_SIZE}] (samples; a chunk is held in "
+        raise ValueError(f"chunk_size (--chunk-size) must be an integer in [1, {MAX_CHUNK_SIZE}] (samples; a chunk is held in "
                          f"memory), got {brief(cs)}")
     if resume and out is None:
-        raise ValueError("--resume needs the output folder of the interrupted run (--out)")
+        raise ValueError("resume (--resume) needs the output folder of the interrupted run (out, --out)")
     if workers > 1:  # before any folder or file: a refused run leaves nothing behind
         _require_distributed()
     if not keep_columns and out is None:

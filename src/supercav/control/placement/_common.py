@@ -46,7 +46,7 @@ def check_real(name: str, value, sfx: str = "") -> np.ndarray:
     except (TypeError, ValueError) as exc:
         if str(exc).startswith(f"{name} must be real"):
             raise
-        raise ValueError(f"{name} must be an array of real numbers{sfx}: {brief(str(exc), 80)}") from None
+        raise ValueError(f"{name} must be an array of real numbers{sfx}, got {brief(value)}") from None
 
 
 def check_system(A, B, where: str = ""):
