@@ -95,3 +95,20 @@ def test_a_bad_value_is_refused_in_one_whole_line(make, message):
     with pytest.raises(ValueError) as err:
         make()
     assert str(err.value) == message
+
+
+def test_hull_volume_is_the_integral_of_its_profile():
+    """Body.volume against the integral of pi r(x)^2 over the cone (forward third) and cylinder profile [DK2003],
+    and the mass of MassProperties.from_geometry is that volume times the density."""
+    import math
+
+    from scipy.integrate import quad
+
+    from supercav.vehicle import Body, MassProperties, Water
+
+    b = Body(radius=0.0508, length=1.8)
+    R, L = b.radius, b.length
+    v, _ = quad(lambda x: math.pi * (R * min(1.0, x / (L / 3))) ** 2, 0.0, L, points=[L / 3])
+    assert b.volume == pytest.approx(v, rel=1e-12)
+    mp = MassProperties.from_geometry(b, 1.7, Water())
+    assert mp.mass == pytest.approx(1.7 * Water().density * v, rel=1e-12)

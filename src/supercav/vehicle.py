@@ -125,6 +125,12 @@ class Body:
         positive("Body", "radius", self.radius, "m")
         positive("Body", "length", self.length, "m")
 
+    @property
+    def volume(self):
+        """Hull volume ``(7/9) pi R^2 L`` [m^3]: a cone over the forward third and a cylinder aft [DK2003] (the
+        volume of :meth:`MassProperties.from_geometry`)."""
+        return 7.0 / 9.0 * math.pi * self.radius**2 * self.length
+
 
 @dataclass(frozen=True)
 class Fins:

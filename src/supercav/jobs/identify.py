@@ -256,8 +256,8 @@ class Identification:
     def mean_density_ratio_for(self, radius: float) -> float:
         """:attr:`mean_density_ratio` with a hull of ``radius`` [m] (the ratio goes as 1 / radius^2: the paper's
         printed radius and the benchmark's give different densities for the same identified mass)."""
-        b = self.vehicle.body
-        return self.best.params["mass_kg"] / (self.vehicle.water.density * 7.0 / 9.0 * math.pi * radius**2 * b.length)
+        hull = dataclasses.replace(self.vehicle.body, radius=radius)
+        return self.best.params["mass_kg"] / (self.vehicle.water.density * hull.volume)
 
     @property
     def misses(self) -> list:
