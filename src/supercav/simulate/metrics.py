@@ -235,6 +235,8 @@ MAX_SAMPLES = 65537
 #: -1, -100 and a zero at +20).
 HEAD_LAMBDA_DT = 0.25
 HEAD_RATIO = 1.25
+#: The head's count is rounded up to a multiple of this (rows of one count form one group of the batch).
+HEAD_BLOCK = 8
 #: Newton iterations of the refinement (each safeguarded to its bracket; quadratic convergence makes a
 #: handful enough for times exact to rounding).
 REFINE_ITERATIONS = 8
@@ -265,8 +267,11 @@ def _modal_grid(lam, r, t):
 
 
 def _head(lam, r, t):
-    """Rows: the response at the times ``t`` (N, H) by the closed form ``Re(sum_k q_k (exp(lam_k t) - 1))``."""
+    """Rows: the response at the times ``t`` (N, H) by the closed form ``Re(sum_k q_k (exp(lam_k t) - 1))`` (in real
+    arithmetic when every mode is real)."""
     q = r / lam
+    if not np.any(lam.imag):
+        return np.sum(q.real[:, None, :] * np.expm1(lam.real[:, None, :] * t[:, :, None]), axis=2)
     e = np.exp(lam[:, None, :] * t[:, :, None])
     return np.sum((q[:, None, :] * (e - 1.0)).real, axis=2)
 
@@ -405,17 +410,19 @@ def exact_step_info(A, b, c, *, t_end=None, samples: int = EXACT_SAMPLES, settli
     # the geometric head of rows whose fastest mode the uniform grid does not resolve (HEAD_LAMBDA_DT)
     fastest = np.max(np.abs(lam), axis=1)
     h0 = HEAD_LAMBDA_DT / fastest
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore"):   # rounded up to a multiple of HEAD_BLOCK: few groups, each row's own count
         heads = np.where(ok & (fastest * te / (size - 1) > HEAD_LAMBDA_DT),
-                         np.ceil(np.log(te / (size - 1) / h0) / np.log(HEAD_RATIO)), 0).astype(int)
+                         HEAD_BLOCK * np.ceil(np.log(te / (size - 1) / h0) / np.log(HEAD_RATIO) / HEAD_BLOCK),
+                         0).astype(int)
     out = {k: np.full(N, np.nan) for k in ("rise", "settle", "smin", "smax", "over", "under", "peak", "tpeak")}
     notes = np.full(N, "", dtype=object)
     for T, H in sorted(set(zip(size.tolist(), heads.tolist()))):
         rows = np.flatnonzero((size == T) & (heads == H))
         t = te[rows, None] * np.linspace(0.0, 1.0, int(T))[None, :]
         y = _modal_grid(lam[rows], r[rows], t)
-        if H:   # the head, below the first uniform step, by the closed form; merged in time order
-            th = h0[rows, None] * HEAD_RATIO ** np.arange(H)[None, :]   # each < the first step t[:, 1]
+        if H:   # the head, below the first uniform step, by the closed form; merged in time order: H points per
+            # row from h0 to its first step t[:, 1] by the ratio (dt / h0)^(1/H) <= HEAD_RATIO (a function of the row)
+            th = h0[rows, None] * (t[:, 1:2] / h0[rows, None]) ** (np.arange(H)[None, :] / H)
             yh = _head(lam[rows], r[rows], th)
             t = np.concatenate([t[:, :1], th, t[:, 1:]], axis=1)
             y = np.concatenate([y[:, :1], yh, y[:, 1:]], axis=1)
