@@ -385,7 +385,7 @@ class _StubCurve:
     def __init__(self, r):
         self.r = r
 
-    def terms(self, t, orders):
+    def terms(self, t, orders, idx=None):
         t = np.asarray(t, dtype=float)
         return tuple(t - self.r if k == 0 else np.full_like(t, 1.5) for k in orders)
 

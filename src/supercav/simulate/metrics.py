@@ -293,52 +293,59 @@ class _Closed:
         self.r = r.real if self.real else r
         self.q = self.r / self.lam
 
-    def terms(self, t, orders=(0, 1, 2)):
-        e = np.exp(self.lam * t[:, None])
+    def terms(self, t, orders=(0, 1, 2), idx=None):
+        """Value and derivatives at ``t`` of every row, or of the rows ``idx`` (``t`` then one per row of ``idx``)."""
+        lam, r, q = (self.lam, self.r, self.q) if idx is None else (self.lam[idx], self.r[idx], self.q[idx])
+        e = np.exp(lam * t[:, None])
         out = []
         for k in orders:
-            v = self.q * (e - 1.0) if k == 0 else self.r * e if k == 1 else self.r * e * self.lam
+            v = q * (e - 1.0) if k == 0 else r * e if k == 1 else r * e * lam
             out.append(_rowsum(v if self.real else v.real))
         return out
 
 
 def _refine_root(cf, level, t0, t1, guess):
-    """Rows: root of ``y(t) = level`` in ``[t0, t1]`` (a sign change there), Newton safeguarded by bisection."""
+    """Rows: root of ``y(t) = level`` in ``[t0, t1]`` (a sign change there), Newton safeguarded by bisection.
+
+    Each pass works on the rows still moving only: a converged row is frozen (its bits do not depend on the
+    others) and leaves the passes."""
     a, b = t0.copy(), t1.copy()
+    level = np.broadcast_to(np.asarray(level, dtype=float), a.shape)
     fa = cf.terms(a, (0,))[0] - level
     t = np.clip(guess, a, b)
-    active = np.ones(t.shape, dtype=bool)  # a converged row is frozen: its bits do not depend on the others
+    idx = np.arange(t.size)
     for _ in range(REFINE_ITERATIONS):
-        f, d = cf.terms(t, (0, 1))
-        f = f - level
-        left = np.sign(f) == np.sign(fa)
-        a, fa = np.where(left, t, a), np.where(left, f, fa)
-        b = np.where(left, b, t)
+        ti, ai, bi, fai = t[idx], a[idx], b[idx], fa[idx]
+        f, d = cf.terms(ti, (0, 1), idx)
+        f = f - level[idx]
+        left = np.sign(f) == np.sign(fai)
+        ai, fai = np.where(left, ti, ai), np.where(left, f, fai)
+        bi = np.where(left, bi, ti)
         with np.errstate(divide="ignore", invalid="ignore"):
-            tn = t - f / d
-        bad = ~np.isfinite(tn) | (tn < a) | (tn > b)
-        tn = np.where(bad, 0.5 * (a + b), tn)
-        tn = np.where(active, tn, t)
-        active &= ~(np.abs(tn - t) <= 4 * np.finfo(float).eps * np.abs(t))
-        t = tn
-        if not active.any():
+            tn = ti - f / d
+        bad = ~np.isfinite(tn) | (tn < ai) | (tn > bi)
+        tn = np.where(bad, 0.5 * (ai + bi), tn)
+        a[idx], b[idx], fa[idx], t[idx] = ai, bi, fai, tn
+        idx = idx[~(np.abs(tn - ti) <= 4 * np.finfo(float).eps * np.abs(ti))]
+        if not idx.size:
             break
     return t
 
 
 def _refine_extremum(cf, t0, t1, guess):
     """Rows: stationary point of ``y`` near ``guess`` in ``[t0, t1]`` (Newton on ``y' = 0``), kept only where it
-    is inside the bracket; else the guess."""
+    is inside the bracket; else the guess.  The passes work on the rows still moving only."""
     t = guess.copy()
-    active = np.ones(t.shape, dtype=bool)
+    idx = np.arange(t.size)
     for _ in range(REFINE_ITERATIONS):
-        d1, d2 = cf.terms(t, (1, 2))
+        ti = t[idx]
+        d1, d2 = cf.terms(ti, (1, 2), idx)
         with np.errstate(divide="ignore", invalid="ignore"):
-            tn = t - d1 / d2
-        tn = np.where(np.isfinite(tn) & (tn > t0) & (tn < t1) & active, tn, t)
-        active &= ~(np.abs(tn - t) <= 4 * np.finfo(float).eps * np.abs(t))
-        t = tn
-        if not active.any():
+            tn = ti - d1 / d2
+        tn = np.where(np.isfinite(tn) & (tn > t0[idx]) & (tn < t1[idx]), tn, ti)
+        t[idx] = tn
+        idx = idx[~(np.abs(tn - ti) <= 4 * np.finfo(float).eps * np.abs(ti))]
+        if not idx.size:
             break
     return t
 
