@@ -157,3 +157,19 @@ def test_step_info_with_one_time_vector_per_response():
     np.testing.assert_allclose(s.settling_time, [0.98, 1.96], rtol=1e-12)
     np.testing.assert_allclose(s.peak_time, [1.0, 2.0], rtol=1e-12)
     assert s.overshoot.tolist() == [0.0, 0.0]
+
+
+def test_planing_fraction_of_a_window_opening_just_before_an_event():
+    """The window opens between two records, 0.25 s before the contact ends at a located event (recorded at the
+    event itself with the state after it): that first interval holds no record and takes the state of the next
+    interval toggled, not that of the record nearest its middle (the event's own record, out of contact)."""
+    from supercav.simulate.closedloop.limitcycle import _planing_fraction
+
+    t = np.array([0.0, 0.3, 1.0, 2.0, 2.5, 3.0, 4.0])
+    contact = np.array([True, False, False, False, True, True, True])
+    # in contact on [0.05, 0.3) and [2.5, 4]: (0.25 + 1.5) / 3.95 of the window
+    assert _planing_fraction(t, contact, [0.3, 2.5], 0.05, 4.0) == pytest.approx(1.75 / 3.95, rel=1e-15)
+    # two events inside one record interval: the short contact between them counts (each event toggles)
+    t2 = np.array([0.0, 1.0, 2.0, 3.0])
+    c2 = np.array([False, False, False, False])
+    assert _planing_fraction(t2, c2, [1.2, 1.5], 0.0, 3.0) == pytest.approx(0.3 / 3.0, rel=1e-12)

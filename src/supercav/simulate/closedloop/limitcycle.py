@@ -163,17 +163,21 @@ def _planing_fraction(t, contact, events, t0, t1):
         c = contact.astype(float)
         return float(np.sum(w * 0.5 * (c[:-1] + c[1:])) / (t[-1] - t[0]))
     bounds = [t0, *inside, t1]
-    on_time, prev = 0.0, None
+    # the contact between two located events is that of the records strictly inside; an interval shorter than a
+    # record interval has none, and takes the state of its neighbour toggled (each event switches the contact)
+    states = []
     for a, b in zip(bounds[:-1], bounds[1:]):
         sel = (t > a) & (t < b)
-        if np.any(sel):
-            state = bool(np.mean(contact[sel]) >= 0.5)
-        elif prev is not None:
-            state = not prev   # shorter than a record interval: each event toggles the contact
-        else:
-            state = bool(contact[np.argmin(np.abs(t - 0.5 * (a + b)))])
-        on_time += (b - a) * state
-        prev = state
+        states.append(bool(np.mean(contact[sel]) >= 0.5) if np.any(sel) else None)
+    if all(s is None for s in states):
+        states[0] = bool(contact[np.argmin(np.abs(t - 0.5 * (bounds[0] + bounds[1])))])
+    for k in range(1, len(states)):   # forward from a known interval, then backward
+        if states[k] is None and states[k - 1] is not None:
+            states[k] = not states[k - 1]
+    for k in range(len(states) - 2, -1, -1):
+        if states[k] is None:
+            states[k] = not states[k + 1]
+    on_time = sum((b - a) * st for a, b, st in zip(bounds[:-1], bounds[1:], states))
     return on_time / (t1 - t0)
 
 
