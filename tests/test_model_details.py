@@ -52,3 +52,23 @@ def test_lag_floor_of_an_unbounded_time_constant_is_its_low_quantile():
     expected = 0.004 + 0.0002 * stats.norm.ppf(LAG_QUANTILE)
     assert expected > LAG_FLOOR_FRACTION * 0.004
     assert lag_floor(tau, 0.004) == pytest.approx(expected, rel=1e-13, abs=0.0)
+
+
+def test_rhs_refuses_states_and_inputs_of_other_shapes():
+    """The right-hand side (the solver contract, called by solve_ivp and the integrator) names the expected shapes
+    instead of failing inside the unpacking with an IndexError."""
+    import numpy as np
+
+    from supercav.eom import PitchModel
+    from supercav.vehicle import preset
+
+    m = PitchModel(*preset("paper"))
+    want = "expected x of shape (5,) or (N, 5) and u of shape (2,) or (N, 2), got "
+    for x, u, got in ((np.zeros(3), np.zeros(2), "(3,), (2,)"), (np.zeros((1, 1, 5)), np.zeros(2), "(1, 1, 5), (2,)"),
+                      (np.zeros(5), np.zeros(3), "(5,), (3,)")):
+        with pytest.raises(ValueError) as err:
+            m.rhs(0.0, x, u)
+        assert str(err.value) == want + got
+    # the documented shapes give the same rates, one state as a row of one
+    x = m.trim_state(0.3)
+    assert np.array_equal(m.rhs(0.0, x[None, :], np.zeros((1, 2)))[0], m.rhs(0.0, x, np.zeros(2)))

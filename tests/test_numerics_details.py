@@ -391,7 +391,7 @@ class _StubCurve:
 
 
 def test_root_refinement_stops_on_a_step_of_four_ulps():
-    from supercav.simulate.metrics import _refine_root
+    from supercav.simulate._closedform import refine_root as _refine_root
 
     eps = np.finfo(float).eps
     # from t = 1: f = -6 eps, step 6 eps / 1.5 = 4 eps (exact) = 4 eps |t|: converged, frozen at 1 + 4 eps

@@ -328,13 +328,17 @@ class PitchModel:
             return None
         return as_value(self.vehicle.transom_distance / self.op.speed)
 
-    def _check(self, x, u, x_delayed=None):
+    def _shapes(self, x, u):
+        """Refuse (ValueError) states and inputs of shapes other than ``(n,)`` or ``(N, n)`` and ``(2,)`` or ``(N, 2)``."""
         n = len(self.state_names)
-        x = finite_array("state x", x)
-        u = finite_array("input u", u)
         if x.shape[-1:] != (n,) or u.shape[-1:] != (2,) or x.ndim > 2 or u.ndim > 2:
             raise ValueError(f"expected x of shape ({n},) or (N, {n}) and u of shape (2,) or (N, 2), got {x.shape},"
                              f" {u.shape}")
+
+    def _check(self, x, u, x_delayed=None):
+        x = finite_array("state x", x)
+        u = finite_array("input u", u)
+        self._shapes(x, u)
         if self.n_samples is not None and x.ndim == 2 and x.shape[0] != self.n_samples:
             raise ValueError(f"x has {x.shape[0]} rows for a model of {self.n_samples} samples")
         if x_delayed is not None:
@@ -383,6 +387,7 @@ class PitchModel:
         """``x_dot = f(x, u)`` for ``x`` (n,) or (N, n) and ``u`` (2,) or (N, 2); ``t`` is unused
         (autonomous), kept for the solver contract."""
         x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        self._shapes(x, u)
         if self._one_row(x):
             return self._rates(x[0], u.reshape(-1, 2)[0])[None, :]
         return self._rates(x, u)
@@ -390,6 +395,8 @@ class PitchModel:
     def rhs_delayed(self, t: float, x, u, x_delayed) -> np.ndarray:
         """Right-hand side with cavity memory: ``x_delayed`` is the state a :attr:`delay` earlier."""
         x, u, xd = np.asarray(x, dtype=float), np.asarray(u, dtype=float), np.asarray(x_delayed, dtype=float)
+        self._shapes(x, u)
+        self._shapes(xd, u)
         if self._one_row(x):
             return self._rates(x[0], u.reshape(-1, 2)[0], xd.reshape(-1, x.shape[1])[0])[None, :]
         return self._rates(x, u, xd)

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from supercav._validate import brief
+from supercav.simulate._closedform import Closed, head_values, modal_grid, refine_extremum, refine_root, value
 from supercav.simulate.linear import EIG_COND_LIMIT, step_values
 
 __all__ = ["StepInfo", "step_info", "MEANINGFUL_FINAL_FRACTION", "PERCENT_LIMIT", "exact_step_info"]
@@ -237,121 +238,6 @@ HEAD_LAMBDA_DT = 0.25
 HEAD_RATIO = 1.25
 #: The head's count is rounded up to a multiple of this (rows of one count form one group of the batch).
 HEAD_BLOCK = 8
-#: Newton iterations of the refinement (each safeguarded to its bracket; quadratic convergence makes a
-#: handful enough for times exact to rounding).
-REFINE_ITERATIONS = 8
-
-
-def _modal_grid(lam, r, t):
-    """Rows: the response on a uniform grid ``t`` (N, T) starting at 0, by powers of ``exp(lam dt)``.
-
-    ``y = Re(sum_k q_k (E_k - 1))`` with ``q = r / lam`` and ``E_k(t_j) = exp(lam_k dt)^j`` (a cumulative
-    product: relative rounding about ``j eps``, far below what bracketing needs; the refinement uses
-    ``exp`` itself).
-    """
-    N, T = t.shape
-    q = r / lam
-    real = not np.any(lam.imag)  # every mode real: the same products in real arithmetic (the same bits, half the work)
-    e = np.exp((lam.real if real else lam) * (t[:, 1] - t[:, 0])[:, None])
-    E = np.empty((N, T, lam.shape[1]), dtype=float if real else complex)
-    E[:, 0] = 1.0
-    np.cumprod(np.broadcast_to(e[:, None, :], (N, T - 1, lam.shape[1])), axis=1, out=E[:, 1:])
-    y = np.zeros((N, T))
-    for k in range(lam.shape[1]):
-        Ek = E[:, :, k]
-        if real:
-            y += q.real[:, k, None] * (Ek - 1.0)
-        else:
-            y += q.real[:, k, None] * (Ek.real - 1.0) - q.imag[:, k, None] * Ek.imag
-    return y
-
-
-def _head(lam, r, t):
-    """Rows: the response at the times ``t`` (N, H) by the closed form ``Re(sum_k q_k (exp(lam_k t) - 1))`` (in real
-    arithmetic when every mode is real)."""
-    q = r / lam
-    if not np.any(lam.imag):
-        return np.sum(q.real[:, None, :] * np.expm1(lam.real[:, None, :] * t[:, :, None]), axis=2)
-    e = np.exp(lam[:, None, :] * t[:, :, None])
-    return np.sum((q[:, None, :] * (e - 1.0)).real, axis=2)
-
-
-def _rowsum(a):
-    """Sum over the (few) modes of each row, in a fixed order."""
-    out = a[:, 0].copy()
-    for k in range(1, a.shape[1]):
-        out += a[:, k]
-    return out
-
-
-class _Closed:
-    """The closed-form response of rows at one time each: value and first two derivatives."""
-
-    def __init__(self, lam, r):
-        self.real = not np.any(lam.imag)  # every mode real: real arithmetic, the same bits
-        self.lam = lam.real if self.real else lam
-        self.r = r.real if self.real else r
-        self.q = self.r / self.lam
-
-    def terms(self, t, orders=(0, 1, 2), idx=None):
-        """Value and derivatives at ``t`` of every row, or of the rows ``idx`` (``t`` then one per row of ``idx``)."""
-        lam, r, q = (self.lam, self.r, self.q) if idx is None else (self.lam[idx], self.r[idx], self.q[idx])
-        e = np.exp(lam * t[:, None])
-        out = []
-        for k in orders:
-            v = q * (e - 1.0) if k == 0 else r * e if k == 1 else r * e * lam
-            out.append(_rowsum(v if self.real else v.real))
-        return out
-
-
-def _refine_root(cf, level, t0, t1, guess):
-    """Rows: root of ``y(t) = level`` in ``[t0, t1]`` (a sign change there), Newton safeguarded by bisection.
-
-    Each pass works on the rows still moving only: a converged row is frozen (its bits do not depend on the
-    others) and leaves the passes."""
-    a, b = t0.copy(), t1.copy()
-    level = np.broadcast_to(np.asarray(level, dtype=float), a.shape)
-    fa = cf.terms(a, (0,))[0] - level
-    t = np.clip(guess, a, b)
-    idx = np.arange(t.size)
-    for _ in range(REFINE_ITERATIONS):
-        ti, ai, bi, fai = t[idx], a[idx], b[idx], fa[idx]
-        f, d = cf.terms(ti, (0, 1), idx)
-        f = f - level[idx]
-        left = np.sign(f) == np.sign(fai)
-        ai, fai = np.where(left, ti, ai), np.where(left, f, fai)
-        bi = np.where(left, bi, ti)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tn = ti - f / d
-        bad = ~np.isfinite(tn) | (tn < ai) | (tn > bi)
-        tn = np.where(bad, 0.5 * (ai + bi), tn)
-        a[idx], b[idx], fa[idx], t[idx] = ai, bi, fai, tn
-        idx = idx[~(np.abs(tn - ti) <= 4 * np.finfo(float).eps * np.abs(ti))]
-        if not idx.size:
-            break
-    return t
-
-
-def _refine_extremum(cf, t0, t1, guess):
-    """Rows: stationary point of ``y`` near ``guess`` in ``[t0, t1]`` (Newton on ``y' = 0``), kept only where it
-    is inside the bracket; else the guess.  The passes work on the rows still moving only."""
-    t = guess.copy()
-    idx = np.arange(t.size)
-    for _ in range(REFINE_ITERATIONS):
-        ti = t[idx]
-        d1, d2 = cf.terms(ti, (1, 2), idx)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tn = ti - d1 / d2
-        tn = np.where(np.isfinite(tn) & (tn > t0[idx]) & (tn < t1[idx]), tn, ti)
-        t[idx] = tn
-        idx = idx[~(np.abs(tn - ti) <= 4 * np.finfo(float).eps * np.abs(ti))]
-        if not idx.size:
-            break
-    return t
-
-
-def _yv(cf, t, deriv=0):
-    return cf.terms(t, (deriv,))[0]
 
 
 def exact_step_info(A, b, c, *, t_end=None, samples: int = EXACT_SAMPLES, settling_band: float = 0.02,
@@ -426,18 +312,18 @@ def exact_step_info(A, b, c, *, t_end=None, samples: int = EXACT_SAMPLES, settli
     for T, H in sorted(set(zip(size.tolist(), heads.tolist()))):
         rows = np.flatnonzero((size == T) & (heads == H))
         t = te[rows, None] * np.linspace(0.0, 1.0, int(T))[None, :]
-        y = _modal_grid(lam[rows], r[rows], t)
+        y = modal_grid(lam[rows], r[rows], t)
         if H:   # the head, below the first uniform step, by the closed form; merged in time order: H points per
             # row from h0 to its first step t[:, 1] by the ratio (dt / h0)^(1/H) <= HEAD_RATIO (a function of the row)
             th = h0[rows, None] * (t[:, 1:2] / h0[rows, None]) ** (np.arange(H)[None, :] / H)
-            yh = _head(lam[rows], r[rows], th)
+            yh = head_values(lam[rows], r[rows], th)
             t = np.concatenate([t[:, :1], th, t[:, 1:]], axis=1)
             y = np.concatenate([y[:, :1], yh, y[:, 1:]], axis=1)
         bad = np.flatnonzero(~ok[rows])
         for k in bad:  # nearly defective: sampled by the matrix exponential, not refined
             y[k] = step_values(A3[rows[k]], b2[rows[k]], t[k], W=c2[rows[k]][None])[0]
         info = _info(False, t, y, dc[rows], float(settling_band), *(float(v) for v in rise_range), limit=False)
-        ref = _refine(_Closed(lam[rows], r[rows]), t, y, dc[rows], info, ok[rows], settling_band, rise_range)
+        ref = _refine(Closed(lam[rows], r[rows]), t, y, dc[rows], info, ok[rows], settling_band, rise_range)
         note = info.note.copy()
         ref["over"], ref["under"] = _limit_percentages(ref["over"], ref["under"], ref["peak"], ref["tpeak"],
                                                        dc[rows], note)  # on the refined extrema
@@ -477,7 +363,7 @@ def _refine(cf, t, y, dc, info, ok, band, rise_range):
         y0, y1 = yn[rows, k - 1], yn[rows, k]
         same = y1 == y0
         guess = np.where(same, t1, t0 + (level_frac - y0) * (t1 - t0) / np.where(same, 1.0, y1 - y0))
-        return _refine_root(cf, level_frac * dc, t0, t1, guess)
+        return refine_root(cf, level_frac * dc, t0, t1, guess)
 
     lo, hi = rise_range
     has = np.isfinite(res["rise"]) & ok
@@ -499,21 +385,21 @@ def _refine(cf, t, y, dc, info, ok, band, rise_range):
         kk = np.clip(kk, 0, T - 1)
         t0 = t[rows, np.maximum(kk - 1, 0)]
         t1 = t[rows, np.minimum(kk + 1, T - 1)]
-        return _refine_extremum(cf, t0, t1, t[rows, kk])
+        return refine_extremum(cf, t0, t1, t[rows, kk])
 
     after = (np.arange(T)[None, :] >= np.argmax(yn >= rise_range[1], axis=1)[:, None])
     has_after = np.isfinite(res["smin"]) & ok
     if has_after.any():
         ka = np.argmin(np.where(after, y, np.inf), axis=1)
         kb = np.argmax(np.where(after, y, -np.inf), axis=1)
-        ya = _yv(cf, np.where((ka > 0) & (ka < T - 1), extremum(ka), t[rows, ka]), 0)
-        yb = _yv(cf, np.where((kb > 0) & (kb < T - 1), extremum(kb), t[rows, kb]), 0)
+        ya = value(cf, np.where((ka > 0) & (ka < T - 1), extremum(ka), t[rows, ka]), 0)
+        yb = value(cf, np.where((kb > 0) & (kb < T - 1), extremum(kb), t[rows, kb]), 0)
         edge = rise_range[1] * dc  # y at the exact end of the rise: part of the response "once it has risen"
         res["smin"] = np.where(has_after, np.minimum(np.minimum(res["smin"], ya), edge), res["smin"])
         res["smax"] = np.where(has_after, np.maximum(np.maximum(res["smax"], yb), edge), res["smax"])
     kp = np.argmax(np.abs(y), axis=1)
     tp = np.where(ok & (kp > 0) & (kp < T - 1), extremum(kp), t[rows, kp])
-    yp = np.abs(_yv(cf, tp, 0))
+    yp = np.abs(value(cf, tp, 0))
     better = yp >= res["peak"]
     res["tpeak"] = np.where(better, tp, res["tpeak"])
     res["peak"] = np.where(better, yp, res["peak"])
@@ -522,8 +408,8 @@ def _refine(cf, t, y, dc, info, ok, band, rise_range):
         kx, kn = np.argmax(yn, axis=1), np.argmin(yn, axis=1)
         tx = np.where((kx > 0) & (kx < T - 1), extremum(kx), t[rows, kx])
         tn = np.where((kn > 0) & (kn < T - 1), extremum(kn), t[rows, kn])
-        ymaxn = np.maximum(_yv(cf, tx, 0) / d, yn.max(axis=1))
-        yminn = np.minimum(_yv(cf, tn, 0) / d, yn.min(axis=1))
+        ymaxn = np.maximum(value(cf, tx, 0) / d, yn.max(axis=1))
+        yminn = np.minimum(value(cf, tn, 0) / d, yn.min(axis=1))
         res["over"] = np.where(defined, np.maximum(0.0, (ymaxn - 1.0) * 100.0) + 0.0, res["over"])
         res["under"] = np.where(defined, np.maximum(0.0, -yminn * 100.0) + 0.0, res["under"])
     return res
