@@ -135,3 +135,50 @@ def test_hardware_cases_are_closed_loop_runs():
     assert np.array_equal(h.K[:, [1, 2]], K37) and ideal.step_check.same_outcome
     # no "the actuators are ideal" hint in the study, whose ideal case is ideal on purpose
     assert not any("actuators are ideal" in w for c in h.cases for w in c.run_check.warnings)
+
+
+def test_step_choice_in_words_and_the_spec_it_makes():
+    poles = [-100.0]
+    grow = choose_step(poles, 1.0)
+    assert grow.grid_text(1.0) == (f"{len(grow.nodes(1.0)) - 1} steps from 0.0025 s growing after 40 steps by 1.05 a "
+                                   "step to 0.015 s, set by |lambda| dt = 0.25 on the fastest closed-loop pole (100 rad/s)")
+    lag = Actuator(deflection_limit=0.3, time_constant=0.002)
+    eq = choose_step(poles, 1.0, actuators=(lag,), planing=True)
+    assert eq.grid_text(1.0) == ("500 equal steps of 0.002 s, set by the actuator lag 0.002 s, equal because of an "
+                                 "actuator lag or rate limit, a planing model (each contact re-excites the contact "
+                                 "dynamics)")
+    assert choose_step(poles, 1.0, dt=0.01).grid_text(1.0) == ("100 equal steps of 0.01 s, set by given in the "
+                                                               "configuration, equal because of a given step")
+    # the halved grid: half the first step, the same growth; lam_dt halves with it
+    half = grow.halved()
+    assert half.dt == grow.dt / 2 and half.growing and half.lam_dt == grow.lam_dt / 2
+    assert len(half.nodes(1.0)) > len(grow.nodes(1.0))
+    # the spec: every node recorded, or about `records` of them
+    spec = run_spec(eq, 1.0, records=50)
+    assert spec.record_every == 10 and spec.dt == pytest.approx(0.002, rel=1e-12) and spec.dt_growth == 1.0
+    gspec = run_spec(grow, 1.0)
+    assert gspec.record_every == 1 and (gspec.dt_growth, gspec.dt_max_factor, gspec.hold_steps) == (1.05, 6.0, 40)
+
+
+def test_lag_check_and_contact_poles_without_planing():
+    from supercav.runs import lag_shorter_than_step
+
+    assert lag_shorter_than_step([0.0, 1e-4, 1e-3, 2e-3], 1e-3).tolist() == [False, True, False, False]
+    m = PitchModel(*preset("paper"))
+    tp = trim(m)
+    assert contact_poles(tp.model, tp.x, tp.u, np.zeros((2, 5))).size == 0
+
+
+def test_run_closed_loop_warns_about_an_unstable_given_step():
+    """A given step beyond RK4's stability interval on the fastest pole: the run's warnings say so first."""
+    m = PitchModel(*preset("paper"))
+    tp = trim(m)
+    K37 = np.array(cao2011.values(cao2011.K37))
+    from supercav.control.design import DesignSpec, design_controller
+
+    ctrl = design_controller(linearize(tp), DesignSpec(controller="gain", gain=tuple(map(tuple, K37)),
+                                                       feedback_states=("w", "q")))
+    fastest = float(np.abs(ctrl.poles).max())
+    run = run_closed_loop(tp.model, tp.x, tp.u, ctrl, 0.002, offsets=(("w", 0.001),), dt=3.0 / fastest)
+    assert run.warnings[0].startswith("[simulation] dt = ") and "beyond the stability interval of RK4" in run.warnings[0]
+    assert run.step.lam_dt == pytest.approx(fastest * run.step.dt, rel=1e-12) and run.step.lam_dt <= 3.0
