@@ -282,13 +282,14 @@ def test_nonlinear_growing_steps_match_equal_steps():
     assert np.allclose(a["nl_saturated_fraction"][v], b["nl_saturated_fraction"][v], atol=0.02)
 
 
-def test_planing_model_runs_on_equal_steps(dk_nonlinear):
-    """With a planing model the one step rule keeps the steps equal whatever the growth settings (each contact
-    re-excites the contact dynamics: supercav.runs.choose_step)."""
+def test_planing_model_grows_its_grid_to_twice_its_first_step(dk_nonlinear):
+    """With a planing model the one step rule grows the grid to at most 2 times its first step whatever the
+    growth settings ask (each contact re-excites the contact dynamics: supercav.runs.choose_step)."""
     nl = dk_nonlinear.nonlinear
-    assert (nl.dt_growth, nl.dt_max_factor, nl.hold_steps) == (1.0, 1.0, 0)
+    assert (nl.dt_growth, nl.dt_max_factor, nl.hold_steps) == (1.05, 2.0, 40)
     h = np.diff(nl.nodes)
-    assert np.allclose(h, h[0], rtol=1e-9, atol=0) and h.size == round(0.1 / h[0])
+    assert np.allclose(h[:40], h[0], rtol=1e-9, atol=0) and h.max() <= 2.0 * h[0] * (1 + 1e-9)
+    assert h.max() > 1.9 * h[0]
 
 
 # -- uncertain actuator limits (actuators.*) -------------------------------------------------------

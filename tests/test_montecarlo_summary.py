@@ -365,10 +365,10 @@ def test_nonlinear_summary_number_by_number(nl_run):
     nl = s["nonlinear"]
     assert set(nl) == {"t_end_s", "dt_s", "grid", "disturbance", "deflection_limit_rad", "runs", "diverged",
                        "probability_diverged", "ci95_diverged", "with_contact", "metrics"}
-    # the planing model's equal steps, their number and why (supercav.runs.StepChoice.grid_text)
+    # the planing model's grid, its number of steps and why (supercav.runs.StepChoice.grid_text)
     steps = len(prob.nonlinear.nodes) - 1
-    assert nl["grid"].startswith(f"{steps} equal steps of ") and nl["grid"].endswith(
-        "equal because of a planing model (each contact re-excites the contact dynamics)")
+    assert nl["grid"].startswith(f"{steps} steps from ") and nl["grid"].endswith(
+        "with a planing model at most 2 times (each contact re-excites the contact dynamics)")
     assert nl["t_end_s"] == 0.1  # the configuration's (edited) nonlinear_t_end
     assert nl["disturbance"] == {"w": 1.0}  # [simulation] initial_w = 1.0
     # [actuators] deflection_limit_deg = 20 for both inputs

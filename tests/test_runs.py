@@ -35,13 +35,15 @@ def test_step_rule_grows_only_where_nothing_re_excites_the_fast_modes():
     lag = Actuator(deflection_limit=0.3, time_constant=0.001)
     rate = Actuator(deflection_limit=0.3, rate_limit=5.0)
     for kw in ({"actuators": (lag, lag)}, {"actuators": (rate, rate)}, {"control_period": 0.01},
-               {"planing": True}, {"delay": True}, {"dt_growth": 1.0}, {"dt": 0.003}):
+               {"delay": True}, {"dt_growth": 1.0}, {"dt": 0.003}):
         st = choose_step(poles, 10.0, **kw)
         assert not st.growing, kw
         h = np.diff(st.nodes(10.0))
         assert np.allclose(h, h[0], rtol=1e-9, atol=0) and h[0] == pytest.approx(st.dt, rel=1e-9)
-    # a position limit alone has no state: the grid may grow
+    # a position limit alone has no state: the grid may grow; a planing model grows it to twice its first step
     assert choose_step(poles, 10.0, actuators=(Actuator(deflection_limit=0.3),) * 2).growing
+    pl = choose_step(poles, 10.0, planing=True)
+    assert pl.growing and pl.dt_max_factor == 2.0 and np.diff(pl.nodes(10.0)).max() <= 2.0 * pl.dt * (1 + 1e-12)
     # the lag bounds the step; a given step is divided evenly into the run and warned about beyond RK4's interval
     assert choose_step(poles, 10.0, actuators=(lag, lag)).dt == pytest.approx(0.001)
     given = choose_step(poles, 1.0, dt=0.03)
@@ -56,8 +58,10 @@ def test_initial_state_names_the_states():
 
 
 def test_growing_grid_across_planing_contacts_changes_at_half_the_step():
-    """Why the planing model keeps equal steps: on the dk2003 example (16 located contacts in 3 s) the growing
-    grid's final heave rate moves by more than 1e-3 (relative) when its step is halved; equal steps by < 1e-5."""
+    """Why a planing model grows its grid to twice its first step only: on the dk2003 example (16 located contacts in
+    3 s) the final heave rate moves by more than 1e-3 (relative) when the step is halved on the usual grid (to 6
+    times), by less than 1e-4 on the planing grid (to 2 times; measured 4.7e-5), and by less than 1e-6 on equal
+    steps (measured 1.9e-7)."""
     cfg = load_config(EXAMPLES / "dk2003.toml")
     m = PitchModel(cfg.vehicle, cfg.op)
     tp = trim(m)
@@ -67,18 +71,21 @@ def test_growing_grid_across_planing_contacts_changes_at_half_the_step():
     policy = ctrl.policy(tp.x, tp.u)
     iw = m.state_names.index("w")
 
-    def final_w(step):
-        r = simulate_closed_loop(tp.model, x0, policy, run_spec(step, 3.0, bounds=tuple(m.bounds())), u_trim=tp.u)
-        assert not r.stopped and len(r.events["switching"]) >= 10
-        return r.x[-1, iw]
+    def change(step):
+        ends = []
+        for st in (step, step.halved()):
+            r = simulate_closed_loop(tp.model, x0, policy, run_spec(st, 3.0, bounds=tuple(m.bounds())), u_trim=tp.u)
+            assert not r.stopped and len(r.events["switching"]) >= 10
+            ends.append(r.x[-1, iw])
+        return abs(ends[0] - ends[1]) / abs(ends[1])
 
-    grow = choose_step(poles, 3.0, planing=False)   # the grid as if nothing re-excited the fast modes
-    equal = choose_step(poles, 3.0, planing=True)
-    assert grow.growing and not equal.growing
-    g, g2 = final_w(grow), final_w(grow.halved())
-    e, e2 = final_w(equal), final_w(equal.halved())
-    assert abs(g - g2) > 1e-3 * abs(g2)
-    assert abs(e - e2) < 1e-5 * abs(e2)
+    wide = choose_step(poles, 3.0, planing=False)   # the grid as if nothing re-excited the fast modes
+    planing = choose_step(poles, 3.0, planing=True)
+    equal = choose_step(poles, 3.0, dt_growth=1.0)
+    assert wide.dt_max_factor == 6.0 and planing.dt_max_factor == 2.0 and not equal.growing
+    assert change(wide) > 1e-3
+    assert change(planing) < 1e-4
+    assert change(equal) < 1e-6
 
 
 def test_ramp_takes_the_one_step_rule():
@@ -143,10 +150,13 @@ def test_step_choice_in_words_and_the_spec_it_makes():
     assert grow.grid_text(1.0) == (f"{len(grow.nodes(1.0)) - 1} steps from 0.0025 s growing after 40 steps by 1.05 a "
                                    "step to 0.015 s, set by |lambda| dt = 0.25 on the fastest closed-loop pole (100 rad/s)")
     lag = Actuator(deflection_limit=0.3, time_constant=0.002)
-    eq = choose_step(poles, 1.0, actuators=(lag,), planing=True)
+    eq = choose_step(poles, 1.0, actuators=(lag,), control_period=0.05)
     assert eq.grid_text(1.0) == ("500 equal steps of 0.002 s, set by the actuator lag 0.002 s, equal because of an "
-                                 "actuator lag or rate limit, a planing model (each contact re-excites the contact "
-                                 "dynamics)")
+                                 "actuator lag or rate limit, sample-and-hold")
+    pl = choose_step(poles, 1.0, planing=True)
+    assert pl.grid_text(1.0).endswith("to 0.005 s, set by |lambda| dt = 0.25 on the fastest closed-loop pole (100 "
+                                      "rad/s); with a planing model at most 2 times (each contact re-excites the "
+                                      "contact dynamics)")
     assert choose_step(poles, 1.0, dt=0.01).grid_text(1.0) == ("100 equal steps of 0.01 s, set by given in the "
                                                                "configuration, equal because of a given step")
     # the halved grid: half the first step, the same growth; lam_dt halves with it

@@ -261,7 +261,8 @@ def make_problem(vehicle, op, uncertainty: UncertaintySpec, settings: MonteCarlo
         lm = linearize(tp)
     # the one step rule of every closed-loop run (supercav.runs.choose_step): the fastest pole of the loop
     # closed around the full model and of the contact dynamics, every lag (for an uncertain one the low end
-    # of its distribution); equal steps with an actuator state or a planing model, or a given nonlinear_dt
+    # of its distribution); equal steps with an actuator state or a given nonlinear_dt, at most 2 times the first
+    # step with a planing model
     poles = np.concatenate([np.linalg.eigvals(lm.A - lm.B @ controller.K),
                             contact_poles(tp.model, tp.x, tp.u, controller.K)])
     t_end = settings.nonlinear_t_end

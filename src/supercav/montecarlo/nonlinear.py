@@ -5,7 +5,7 @@ All samples of a chunk are advanced together by the package's one closed-loop in
 package (:mod:`supercav.runs`): one grid of steps from the one step rule
 (:func:`supercav.runs.choose_step`, chosen once on the nominal model so that it is the same for every chunk:
 short steps through the initial fast transient, then growing ones where nothing re-excites the fast modes,
-equal steps with an actuator state or a planing model), classical Runge-Kutta (order 4) on the batched
+equal steps with an actuator state, growing to 2 times only with a planing model), classical Runge-Kutta (order 4) on the batched
 right-hand side :meth:`supercav.eom.PitchModel.rhs` of the samples, the nominal controller's policy under
 continuous control (:meth:`supercav.control.design.Controller.policy`: a gain schedule at each sample's
 measured speed, as in ``simulate``) and the actuators of ``[actuators]`` (position and rate limits, lags; per sample where
@@ -85,7 +85,7 @@ class NonlinearSpec:
         then resolved only where it is excited (the start), and stays damped elsewhere.  Ignored
         (equal steps of ``dt``) when some actuator has a lag or a rate limit; the problem
         (:func:`supercav.montecarlo.evaluate.make_problem`) sets 1, 1, 0 where the one step rule
-        keeps equal steps (a planing model).
+        keeps equal steps, and at most 2 for a planing model.
     event_tol : float
         Event location tolerance on the step fraction (:data:`EVENT_TOL`).
     grid : str

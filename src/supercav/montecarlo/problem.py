@@ -61,8 +61,9 @@ class MonteCarloSettings:
         this times the first step (>= 1).
     nonlinear_hold_steps : int
         Steps of the first step before the growth, >= 0.  The grid settings apply where the one step rule
-        lets the grid grow: not with a given ``nonlinear_dt``, an actuator lag or rate limit, or a planing
-        model (equal steps; the summary and the run line say which grid was used).
+        lets the grid grow: not with a given ``nonlinear_dt`` or an actuator lag or rate limit (equal steps),
+        to at most 2 times the first step with a planing model (the summary and the run line say which grid
+        was used).
     """
 
     step_input: str = "delta_c"

@@ -10,10 +10,11 @@ actuators, the initial offsets and the step rule:
   ``|lambda| dt = 0.25`` (:data:`supercav.simulate.closedloop.RK4_LAMBDA_DT`), every actuator lag (the
   explicit step must not exceed one), a tenth of the control period and a hundredth of the run
   (:func:`supercav.simulate.closedloop.default_step`).  The grid then grows (40 steps held, 5 % a step,
-  up to 6 times) only where nothing excites the fast modes after the start: no actuator state (a lag or a
-  rate limit), no sample-and-hold, no cavity memory, no planing model (each contact re-excites the contact
-  dynamics, and a tail-slap cycle does so every period).  A given step is taken as it is, in equal
-  steps, and checked against the stability interval of RK4.  Equal steps divide the run evenly.
+  up to 6 times) where nothing excites the fast modes after the start; it stays equal with an actuator state
+  (a lag or a rate limit), sample-and-hold or cavity memory; with a planing model it grows to at most
+  :data:`PLANING_MAX_FACTOR` times (each contact re-excites the contact dynamics, a tail-slap cycle every
+  period).  A given step is taken as it is, in equal steps, and checked against the stability interval of
+  RK4.  Equal steps divide the run evenly.
 - **The initial state** (:func:`initial_state`): the trim plus offsets by state name; an unknown name is
   refused with the model's states.
 - **The run's checks**: against the range of its model (:func:`supercav.runs.check.check_run`) and,
@@ -34,11 +35,17 @@ from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, 
                                           default_step, simulate_closed_loop, step_nodes)
 from supercav.simulate.response import TimeResponse
 
-__all__ = ["CONTACT_IMMERSION", "StepChoice", "choose_step", "contact_poles", "initial_state", "run_spec",
+__all__ = ["CONTACT_IMMERSION", "PLANING_MAX_FACTOR", "StepChoice", "choose_step", "contact_poles", "initial_state", "run_spec",
            "ClosedLoopRun", "run_closed_loop", "lag_shorter_than_step"]
 
 #: Immersion ``h'`` of the contact state whose linearization gives the contact dynamics (:func:`contact_poles`).
 CONTACT_IMMERSION = 0.5
+#: Largest step of the growing grid of a planing model, in first steps (``|lambda| h <= 0.5`` on the fastest
+#: pole).  Measured on examples/dk2003.toml (16 located contacts in 3 s, a tail-slap cycle): the final heave
+#: rate moves by 3.5e-3 (relative) when the step is halved with the usual 6 times, 3.9e-4 with 3, 4.7e-5 with
+#: 2 (the accuracy the Monte Carlo benchmark accepts, about 5e-5 on the peak pitch rate), 1.9e-7 with
+#: equal steps (2,000 steps instead of 1,000).
+PLANING_MAX_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -141,7 +148,8 @@ def choose_step(poles, t_end: float, *, dt: float | None = None, actuators=None,
     control_period : float, optional
         Sample-and-hold period [s] (its tenth bounds the step; the steps stay equal).
     planing, delay : bool
-        The model has a planing force, a cavity memory (the steps stay equal).
+        The model has a planing force (the grid grows to at most :data:`PLANING_MAX_FACTOR` times), a cavity
+        memory (the steps stay equal).
     dt_growth, dt_max_factor, hold_steps
         The growing grid where it applies (``dt_growth = 1`` or ``dt_max_factor = 1``: equal steps).
     """
@@ -160,13 +168,15 @@ def choose_step(poles, t_end: float, *, dt: float | None = None, actuators=None,
                               control_period=control_period)
     causes = [text for cond, text in (
         (_actuator_state(actuators), "an actuator lag or rate limit"), (control_period is not None, "sample-and-hold"),
-        (planing, "a planing model (each contact re-excites the contact dynamics)"), (delay, "cavity memory"),
-        (not (dt_growth > 1.0 and dt_max_factor > 1.0), "no growth asked")) if cond]
+        (delay, "cavity memory"), (not (dt_growth > 1.0 and dt_max_factor > 1.0), "no growth asked")) if cond]
     if causes:
         first = _even(t_end, first)
         return StepChoice(first, why, False, fastest, fastest * first, equal_reason=", ".join(causes))
-    return StepChoice(first, why, True, fastest, fastest * first * dt_max_factor, "", float(dt_growth),
-                      float(dt_max_factor), int(hold_steps))
+    factor = min(float(dt_max_factor), PLANING_MAX_FACTOR) if planing else float(dt_max_factor)
+    why_grid = why + (f"; with a planing model at most {factor:g} times (each contact re-excites the contact "
+                      "dynamics)" if planing and factor < dt_max_factor else "")
+    return StepChoice(first, why_grid, True, fastest, fastest * first * factor, "", float(dt_growth), factor,
+                      int(hold_steps))
 
 
 def lag_shorter_than_step(time_constant, step: float):
