@@ -172,7 +172,7 @@ DK = str(ROOT / "examples" / "dk2003.toml")
 def test_internal_error_is_exit_1_and_debug_shows_the_traceback(tmp_path, monkeypatch, capsys):
     import supercav.jobs.analyze as job
 
-    def bug(cfg):
+    def bug(cfg, **kw):
         return 1 * None  # a TypeError inside the computation: a bug, not bad input
 
     monkeypatch.setattr(job, "run_analysis", bug)
@@ -190,7 +190,7 @@ def test_a_library_valueerror_is_internal_too(tmp_path, monkeypatch, capsys):
 
     import numpy as np
 
-    monkeypatch.setattr(job, "run_analysis", lambda cfg: np.linspace(0.0, 1.0, -1))  # raised inside numpy
+    monkeypatch.setattr(job, "run_analysis", lambda cfg, **kw: np.linspace(0.0, 1.0, -1))  # raised inside numpy
     assert main(["analyze", str(EXAMPLE), "--out", str(tmp_path / "o")]) == 1
     assert "internal error (ValueError raised inside numpy" in capsys.readouterr().err
 
@@ -247,7 +247,7 @@ def test_version_and_help(capsys):
 def test_ctrl_c_is_one_line_and_130(monkeypatch, capsys, tmp_path):
     import supercav.jobs.analyze as job
 
-    def interrupted(cfg):
+    def interrupted(cfg, **kw):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(job, "run_analysis", interrupted)
@@ -260,7 +260,7 @@ def test_warnings_are_one_line(monkeypatch, capsys, tmp_path):
 
     import supercav.jobs.analyze as job
 
-    def warns(cfg):
+    def warns(cfg, **kw):
         from supercav.io.config import load_config
 
         warnings.warn("first line\nsecond line", RuntimeWarning)
@@ -318,7 +318,7 @@ def test_a_huge_error_line_is_cut_in_its_middle(tmp_path, monkeypatch, capsys):
     import supercav.jobs.analyze as job
     from supercav.io.cli import MAX_ERROR_LINE
 
-    def echoes(cfg):
+    def echoes(cfg, **kw):
         raise ValueError("[x].y must be a number, got " + "7" * 1_000_000 + " (allowed: 0 to 1)")
 
     monkeypatch.setattr(job, "run_analysis", echoes)
