@@ -128,10 +128,11 @@ def ramp_check(cfg: Config, schedule: GainSchedule, speed_a: float, speed_b: flo
         lm = linearize(tp)
         names = lm.state_names
         K = schedule.full_gain_at(v if scheduled else speed_a, sigma, names)[0]
-        fb = schedule.feedback_states
-        ctrl = design_controller(lm, DesignSpec(controller="gain", feedback_states=fb,
-                                                gain=tuple(map(tuple, K[:, [names.index(s) for s in fb]]))))
-        pieces.append((v, tp, ctrl, ctrl.poles, lm.A - lm.B @ ctrl.K))
+        # the piece's controller: the schedule's gain held over the piece (its loop margins are not needed here)
+        ctrl = Controller(name="gain", K=K, state_names=names, input_names=lm.input_names,
+                          feedback_states=schedule.feedback_states, poles=np.linalg.eigvals(lm.A - lm.B @ K),
+                          note=f"the gain schedule at {v:g} m/s, sigma {sigma:g}, held over the piece")
+        pieces.append((v, tp, ctrl, ctrl.poles, lm.A - lm.B @ K))
     names = pieces[0][1].model.state_names
     seg_t = duration / segments
     acts = cfg.actuators
