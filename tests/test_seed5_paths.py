@@ -51,3 +51,35 @@ def test_an_empty_range_of_samples_draws_nothing():
         assert u.shape == (0, 2)
     with pytest.raises(ValueError):
         sample_uniforms(3, 6, 5, 2)
+
+
+def test_participation_factors_against_their_definition():
+    """|l_ik r_ik| with each mode's column normalised to sum 1 (a mode's shares of the states), recomputed from
+    numpy's eigenvectors on a 3-state matrix whose products l_ik r_ik have both signs (so that the rows of |.| do
+    not sum to 1 as well); for a triangular A the slow mode lives in the first state only."""
+    from supercav.control.analysis import _participation
+
+    A = np.array([[-1.0, 2.0, 0.5], [0.3, -4.0, 1.0], [2.0, -1.0, -9.0]])
+    lam, P = _participation(A)
+    w, R = np.linalg.eig(A)
+    L = np.linalg.inv(R).T          # left eigenvectors as columns, l_k^T r_k = 1
+    ref = np.abs(L * R)
+    assert not np.allclose(ref.sum(axis=1), ref.sum(axis=1)[0])   # the rows differ: a real test of the axis
+    ref /= ref.sum(axis=0)
+    order = [int(np.argmin(np.abs(w - z))) for z in lam]
+    assert np.allclose(P, ref[:, order], rtol=1e-12, atol=1e-15)
+    lam2, P2 = _participation(np.array([[-1.0, 0.0], [3.0, -10.0]]))
+    slow = int(np.argmin(np.abs(lam2 + 1.0)))
+    assert P2[0, slow] == pytest.approx(1.0, abs=1e-15) and P2[1, slow] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_step_nodes_default_is_equal_steps_and_step_counts_are_integers():
+    from supercav.simulate.closedloop import SimulationSpec, linear_state_feedback, simulate_closed_loop, step_nodes
+
+    assert step_nodes(1.0, 0.3).tolist() == [0.0, 0.3, 0.6, 0.8999999999999999, 1.0]
+    from helpers import Oscillator
+
+    plant = Oscillator()
+    r = simulate_closed_loop(plant, np.array([[1.0, 0.0], [0.5, 0.0]]), linear_state_feedback(np.zeros((1, 2)),
+                             np.zeros(2), np.zeros(1)), SimulationSpec(t_end=0.1, dt=0.01))
+    assert r.info["n_steps"].dtype.kind == "i" and r.info["n_steps"].tolist() == [10, 10]
