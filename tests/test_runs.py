@@ -192,3 +192,9 @@ def test_run_closed_loop_warns_about_an_unstable_given_step():
     run = run_closed_loop(tp.model, tp.x, tp.u, ctrl, 0.002, offsets=(("w", 0.001),), dt=3.0 / fastest)
     assert run.warnings[0].startswith("[simulation] dt = ") and "beyond the stability interval of RK4" in run.warnings[0]
     assert run.step.lam_dt == pytest.approx(fastest * run.step.dt, rel=1e-12) and run.step.lam_dt <= 3.0
+
+
+def test_hardware_study_of_an_unstable_gain_says_so():
+    """A (w, q) gain that leaves the linear loop unstable has no margins: one clear refusal, not min() of nothing."""
+    with pytest.raises(ValueError, match=r"^the gain on \(w, q\) leaves the linear loop unstable \(poles "):
+        hardware_study(PitchModel(*preset("paper")), np.zeros((2, 2)))

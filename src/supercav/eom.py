@@ -55,7 +55,8 @@ from supercav.hydro.surface import (SurfaceForce, linear_surface_force, linear_s
                                     surface_terms)
 from supercav.vehicle import OperatingPoint, Vehicle
 
-__all__ = ["STATE_NAMES", "CONSTANT_SPEED_STATES", "INPUT_NAMES", "PitchModel", "Evaluation", "BOUND_W_OVER_SPEED", "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
+__all__ = ["STATE_NAMES", "CONSTANT_SPEED_STATES", "INPUT_NAMES", "PitchModel", "Evaluation", "BOUND_W_OVER_SPEED",
+           "BOUND_Q", "BOUND_THETA", "BOUND_U_OVER_SPEED", "BOUND_Z"]
 
 #: States of the ``speed = "dynamic"`` model (the paper's full pitch plane).
 STATE_NAMES = ("u", "w", "q", "theta", "z")
@@ -329,7 +330,8 @@ class PitchModel:
         return as_value(self.vehicle.transom_distance / self.op.speed)
 
     def _shapes(self, x, u):
-        """Refuse (ValueError) states and inputs of shapes other than ``(n,)`` or ``(N, n)`` and ``(2,)`` or ``(N, 2)``."""
+        """Refuse (ValueError) states and inputs of shapes other than ``(n,)`` or ``(N, n)`` and ``(2,)`` or
+        ``(N, 2)``."""
         n = len(self.state_names)
         if x.shape[-1:] != (n,) or u.shape[-1:] != (2,) or x.ndim > 2 or u.ndim > 2:
             raise ValueError(f"expected x of shape ({n},) or (N, {n}) and u of shape (2,) or (N, 2), got {x.shape},"
@@ -374,8 +376,8 @@ class PitchModel:
         w_cg = w + q * self.x_ref
         cav, fin, w_c = self._surfaces(ub, w_cg, q, u, False)
         fz_p = self._planing(self._offset(ub, w_c, x, x_delayed), ub, False).fz if self.planing else 0.0
-        _, _, udot, wdot, qdot, zdot, _, _ = rigid_body_rates(self, v.water.gravity, v.mass.mass, v.mass.pitch_inertia, ub,
-                                                        w, q, theta, cav[0] + fin[0], cav[1], fin[1], fz_p)
+        _, _, udot, wdot, qdot, zdot, _, _ = rigid_body_rates(self, v.water.gravity, v.mass.mass, v.mass.pitch_inertia,
+                                                              ub, w, q, theta, cav[0] + fin[0], cav[1], fin[1], fz_p)
         return self._pack(udot, wdot, qdot, q, zdot)
 
     def _one_row(self, x) -> bool:

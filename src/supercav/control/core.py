@@ -15,20 +15,18 @@ and the member of least ``||K||_F`` is returned.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import math
-import warnings
 
 import numpy as np
 import scipy.linalg as sla
 
 from supercav._validate import brief, finite_array
 from supercav.control.placement import Placement
-from supercav.control.placement._common import check_real, maxabs, pow2
+from supercav.control.placement._common import check_real, maxabs
 
-__all__ = ["Controllability", "Placement", "controllability", "place", "closed_loop",
+__all__ = ["Controllability", "Placement", "controllability", "closed_loop",
            "normal_form_poles", "LQRResult", "lqr", "LoopMargins", "loop_margins", "bryson_weights",
            "BRYSON_STATE_SCALE", "BRYSON_INPUT_SCALE"]
 

@@ -173,7 +173,7 @@ def _montecarlo(args, out, folder, write_outputs, run_montecarlo) -> int:
              "to complete")
         return 130
     # the output phase of a large run takes a while after the bar's 100 %: say what it does
-    _say(f"supercav montecarlo: writing the sample table and summary.json"
+    _say("supercav montecarlo: writing the sample table and summary.json"
          + ("" if args.no_figures else " and the figures"))
     with output_set():  # the table, summary.json and the figures: all or none
         paths = write_outputs(res, problem, out)

@@ -346,8 +346,8 @@ def analysis_markdown(an: Analysis) -> str:
     L += [f"The configured controller ({c.name}): {an.source}. K on ({', '.join(c.feedback_states)}) = {_matrix(Ks)}; "
           f"closed-loop poles {', '.join(_c(z) for z in cl_poles)} rad/s.", ""]
     if pl is not None:
-        L += [f"Placement: poles {', '.join(_c(z) for z in pl.requested)} rad/s requested; kappa_2(X) = {pl.cond_X:.4g}; "
-              f"||K||_F = {pl.norm_K:.4g}; method: {pl.method}. {pl.note}", ""]
+        L += [f"Placement: poles {', '.join(_c(z) for z in pl.requested)} rad/s requested; "
+              f"kappa_2(X) = {pl.cond_X:.4g}; ||K||_F = {pl.norm_K:.4g}; method: {pl.method}. {pl.note}", ""]
     L += ["## Closed-loop steps", ""]
     if an.steps is None:
         L += [f"No steps: {an.steps_note}."]

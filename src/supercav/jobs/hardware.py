@@ -171,6 +171,9 @@ def hardware_study(model: PitchModel, K2: np.ndarray, *, deflection_limit_deg=No
     sub = lm.reduced(("w", "q"))
     poles = np.linalg.eigvals(sub.A - sub.B @ K2)
     margins = list(ctrl.margins)
+    if not margins:   # the controller leaves them empty for an unstable loop
+        raise ValueError(f"the gain on (w, q) leaves the linear loop unstable (poles {np.round(poles, 4).tolist()}): "
+                         "no margins and no sampling limits")
     dmin = min(m.delay_margin_s for m in margins)
 
     def rates(A, B):  # least control rates [Hz]: zero-order hold, and with one sample of computation delay

@@ -5,10 +5,11 @@ All samples of a chunk are advanced together by the package's one closed-loop in
 package (:mod:`supercav.runs`): one grid of steps from the one step rule
 (:func:`supercav.runs.choose_step`, chosen once on the nominal model so that it is the same for every chunk:
 short steps through the initial fast transient, then growing ones where nothing re-excites the fast modes,
-equal steps with an actuator state, growing to 2 times only with a planing model), classical Runge-Kutta (order 4) on the batched
-right-hand side :meth:`supercav.eom.PitchModel.rhs` of the samples, the nominal controller's policy under
-continuous control (:meth:`supercav.control.design.Controller.policy`: a gain schedule at each sample's
-measured speed, as in ``simulate``) and the actuators of ``[actuators]`` (position and rate limits, lags; per sample where
+equal steps with an actuator state, growing to 2 times only with a planing model), classical Runge-Kutta
+(order 4) on the batched right-hand side :meth:`supercav.eom.PitchModel.rhs` of the samples, the nominal
+controller's policy under continuous control (:meth:`supercav.control.design.Controller.policy`: a gain
+schedule at each sample's measured speed, as in ``simulate``) and the actuators of ``[actuators]``
+(position and rate limits, lags; per sample where
 ``actuators.*`` vary).  Everything is per sample: the planing contact (the immersion ``h'``,
 :meth:`supercav.eom.PitchModel.switching`) and each command reaching its position limit are located by the
 integrator's iterated Illinois search and the step restarted there, a sample that leaves the
@@ -31,7 +32,8 @@ import numpy as np
 from supercav._validate import brief
 from supercav.eom import PitchModel
 from supercav.runs import StepChoice, initial_state, lag_shorter_than_step, run_spec
-from supercav.simulate.closedloop import DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, Actuator, SimulationSpec, simulate_closed_loop
+from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, Actuator, SimulationSpec,
+                                          simulate_closed_loop)
 from supercav.uncertainty import ACTUATOR_INPUTS, actuator_target, is_actuator_path
 
 __all__ = ["NonlinearSpec", "run_batch", "NONLINEAR_COLUMNS", "EVENT_TOL"]
@@ -242,7 +244,8 @@ def _actuators(spec: NonlinearSpec, N: int, actuators) -> tuple:
                  for L, r, t in zip(vals["deflection_limit"], vals["rate_limit"], vals["time_constant"]))
 
 
-def run_batch(model: PitchModel, x_trim, u_trim, controller, spec: NonlinearSpec, actuators: dict | None = None) -> dict:
+def run_batch(model: PitchModel, x_trim, u_trim, controller, spec: NonlinearSpec,
+              actuators: dict | None = None) -> dict:
     """Integrate all samples of ``model`` from ``x_trim + disturbance``; returns the :data:`NONLINEAR_COLUMNS`.
 
     Parameters

@@ -35,8 +35,8 @@ from supercav.simulate.closedloop import (DT_GROWTH, DT_MAX_FACTOR, HOLD_STEPS, 
                                           default_step, simulate_closed_loop, step_nodes)
 from supercav.simulate.response import TimeResponse
 
-__all__ = ["CONTACT_IMMERSION", "PLANING_MAX_FACTOR", "StepChoice", "choose_step", "contact_poles", "initial_state", "run_spec",
-           "ClosedLoopRun", "run_closed_loop", "lag_shorter_than_step"]
+__all__ = ["CONTACT_IMMERSION", "PLANING_MAX_FACTOR", "StepChoice", "choose_step", "contact_poles", "initial_state",
+           "run_spec", "ClosedLoopRun", "run_closed_loop", "lag_shorter_than_step"]
 
 #: Immersion ``h'`` of the contact state whose linearization gives the contact dynamics (:func:`contact_poles`).
 CONTACT_IMMERSION = 0.5
